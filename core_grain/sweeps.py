@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import replace
@@ -40,9 +41,11 @@ def transitions_many(
     points: Sequence[GrainParams],
     progress: Callable[[int, int], None] | None = None,
     workers: int = 1,
+    **options: float | int,
 ) -> list[Transitions]:
     """Transitions at each of ``points``, in order.
 
+    ``options`` go to every ``transitions`` call (e.g. ``tol_mu``, ``n_fit``).
     ``workers`` > 1 spreads the points over that many local processes
     (``concurrent.futures.ProcessPoolExecutor``, one point at a time, so slow points do
     not hold up a whole batch); each point is deterministic, so the result does not
@@ -52,17 +55,18 @@ def transitions_many(
         msg = f"workers={workers!r} is out of range: workers must be an integer >= 1"
         raise ValueError(msg)
     points = list(points)
+    one = functools.partial(transitions, **options)
     out: list[Transitions] = []
-    if workers == 1:
+    if workers == 1 or len(points) < 2:
         for k, q in enumerate(points):
-            out.append(transitions(q))
+            out.append(one(q))
             if progress is not None:
                 progress(k + 1, len(points))
         return out
     from concurrent.futures import ProcessPoolExecutor
 
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for k, t in enumerate(pool.map(transitions, points)):
+    with ProcessPoolExecutor(max_workers=min(workers, len(points))) as pool:
+        for k, t in enumerate(pool.map(one, points)):
             out.append(t)
             if progress is not None:
                 progress(k + 1, len(points))

@@ -4,8 +4,8 @@ Shows how the ends of the liquid branch move with the contact parameters: mu_d(f
 e = 0 (fig. 3a), mu_d(e) and mu_inf(e) at f = 0.25 (fig. 3b), and I_d(e), I_inf(e)
 (fig. 3c), with the triple point e* above which no liquid state exists. Each point is one
 call of core_grain.transitions (bisections on the existence of the liquid state and a fit
-of eq. (3)). About 2 minutes at full resolution (20 values of f and 20 of e, and the
-triple point), about 15 s with --fast (3 values each).
+of eq. (3)). The points run on one
+local process per core (``workers``); the results do not depend on their number.
 
 Run: granflow case run transitions_fig3 [--fast] [--set n_e=10]
 """
@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,8 +24,8 @@ import numpy as np
 
 from continuum.case_runner import Parameter
 from core_grain.params import GrainParams
-from core_grain.sweeps import triple_point
-from core_grain.transitions import Transitions, transitions
+from core_grain.sweeps import transitions_many, triple_point
+from core_grain.transitions import Transitions
 
 # Parameters (values and [fast] overrides in case.toml)
 PARAMETERS = {
@@ -42,6 +43,7 @@ PARAMETERS = {
     "tol_mu": Parameter("float", "1", "bisection tolerance on mu_d", 1e-8, 1e-2),
     "n_fit": Parameter("int", "1", "points of the eq. (3) fit", 3, 100),
     "triple_point": Parameter("bool", "-", "bisect for the triple point e*"),
+    "workers": Parameter("int", "1", "local processes (0: one per core)", 0, 256),
 }
 
 
@@ -86,13 +88,19 @@ def run(
     fs, es = sweep_values(params)
     points = [(params["e_f"], float(f)) for f in fs] + [(float(e), params["f_e"]) for e in es]
     # Solve
-    done: dict[tuple[float, float], Transitions] = {}
     todo = list(dict.fromkeys(points))
-    for k, (e, f) in enumerate(todo):
-        q = GrainParams(mu=0.3, e=e, f=f, j=base.j, lam=base.lam)
-        done[(e, f)] = transitions(q, tol_mu=params["tol_mu"], n_fit=params["n_fit"])
+    grains = [GrainParams(mu=0.3, e=e, f=f, j=base.j, lam=base.lam) for e, f in todo]
+    # each point is deterministic, so the result does not depend on the number of workers
+    workers = params["workers"] or os.cpu_count() or 1
+
+    def tick(k: int, n: int) -> None:
         if progress is not None:
-            progress(k + 1, len(todo), f"transitions e={e:.3g} f={f:.3g}")
+            progress(k, n, f"transitions e={todo[k - 1][0]:.3g} f={todo[k - 1][1]:.3g}")
+
+    found = transitions_many(
+        grains, tick, workers=workers, tol_mu=params["tol_mu"], n_fit=params["n_fit"]
+    )
+    done: dict[tuple[float, float], Transitions] = dict(zip(todo, found, strict=True))
     sweep_f = [done[pt] for pt in points[: len(fs)]]
     sweep_e = [done[pt] for pt in points[len(fs) :]]
     # Triple point: bisect between the last e with a liquid state and the first without
