@@ -1,92 +1,340 @@
-"""Benchmarks of the single-grain model (issue 2). Run: python benchmarks/bench_grain.py [--fig3]
+"""Benchmarks of the single-grain model (issue 2).
 
-Every figure is printed as a time and as a ratio against a baseline measured in the
-same run, because this machine is shared and noisy:
+Run: python benchmarks/bench_grain.py [--quick] [--json FILE]
+
+Every figure is a time and a ratio against a baseline measured in the same run,
+because this machine is shared and noisy:
 
 * forward integration: the event-driven integrator with closed-form contact phases
   against the same model with every contact phase integrated by ``solve_ivp``
-  (DOP853, rtol = atol = 1e-12, events by root finding): the plain-solve_ivp baseline
-  at the same accuracy (the final positions of the two agree to the printed digits);
-* all four branches at 200 values of mu (e = 0, f = 0), against that baseline run;
-* transitions for two (e, f); with --fig3 the full fig. 3 sweep (20 f, 20 e).
+  (``exact_phases=False``: DOP853 at the integrator's rtol = atol, events by root
+  finding), i.e. a plain solve_ivp integration at the same accuracy; the final
+  positions of the two are compared;
+* all four branches of fig. 2 at 200 values of mu (e = f = 0), against that baseline;
+* transitions for two (e, f), and the share of a frictional transitions call spent in
+  ``solve_ivp`` (cProfile);
+* the full fig. 3 sweep (20 f + 20 e) on 1 process and on 2 processes
+  (``transitions_many(workers=2)``), with a check that both give identical results.
+
+``quick=True`` shrinks every part (one repeat, 20 mu, a 2 f + 2 e sweep): a smoke test.
 """
 
 from __future__ import annotations
 
+import cProfile
+import inspect
 import math
-import sys
+import pstats
 import time
 from dataclasses import replace
 
 import numpy as np
+from _report import ms, sec, standalone, table, timed
 
 from core_grain.integrator import simulate
 from core_grain.orbits import push_state
 from core_grain.params import GrainParams
+from core_grain.rolling import SLIDE
 from core_grain.sweeps import branches, transition_sweep, transitions_many
-from core_grain.transitions import transitions
+from core_grain.transitions import Transitions, transitions
+
+TITLE = "Single grain"
+
+FORWARD_CASES = ({"mu": 0.3}, {"mu": 0.3, "e": 0.5, "f": 0.25, "j": 0.1})
+TRANSITION_CASES = ({"e": 0.0, "f": 0.0}, {"e": 0.5, "f": 0.25, "j": 0.1})
+PROFILED_CASE = TRANSITION_CASES[1]
+T_END = 200.0
+TARGETS_S = {"branches": 1.0, "fig3": 30.0}  # issue 2
 
 
-def timed(fn, repeat=3):
-    best, out = math.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+def _full_params(kw: dict) -> dict:
+    """All model parameters of GrainParams(**kw) that the benchmark varies."""
+    p = GrainParams(**kw)
+    return {"mu": p.mu, "e": p.e, "f": p.f, "j": p.j}
+
+
+def _forward(kw: dict, repeat: int) -> dict:
+    p = GrainParams(**kw)
+    start = push_state(p)
+    for exact in (True, False):  # untimed: first-call costs (imports, numba kernel load)
+        simulate(p, *start, t_end=T_END, exact_phases=exact)
+    t_ex, a = timed(lambda: simulate(p, *start, t_end=T_END), repeat)
+    t_ode, b = timed(lambda: simulate(p, *start, t_end=T_END, exact_phases=False), repeat)
+    return {
+        "params": _full_params(kw),
+        "closed_form_s": t_ex,
+        "solve_ivp_s": t_ode,
+        "events": len(a.events),
+        "flights": a.counts["flights"],
+        "contact_phases": a.counts["contact_phases"],
+        "coulomb_slides": sum(s.kind == SLIDE for s in a.segments) if p.f > 0.0 else 0,
+        "dx_final": abs(a.final[0] - b.final[0]),
+    }
+
+
+def _transition_figures(t: Transitions) -> dict:
+    return {
+        k: getattr(t, k) for k in ("status", "mu_d", "mu_inf", "I_d", "dmu", "I_inf", "I_inf_err")
+    }
+
+
+def _solve_ivp_share(kw: dict) -> dict:
+    """cProfile of one transitions call: cumulative share of time inside solve_ivp."""
+    prof = cProfile.Profile()
+    prof.enable()
+    transitions(GrainParams(**kw))
+    prof.disable()
+    st = pstats.Stats(prof)
+    total = max(
+        ct for (_f, _l, fn), (_cc, _nc, _tt, ct, _c) in st.stats.items() if fn == "transitions"
+    )
+    ivp = phase = 0.0
+    calls = phase_calls = 0
+    for (fname, _line, func), (_cc, nc, _tt, ct, callers) in st.stats.items():
+        if func == "solve_ivp" and fname.replace("\\", "/").endswith("_ivp/ivp.py"):
+            ivp += ct
+            calls += nc
+            for (cfile, _cl, cfunc), (_c2, cnc, _t2, cct) in callers.items():
+                if cfunc == "integrate_phase" and cfile.endswith("rolling.py"):
+                    phase += cct
+                    phase_calls += cnc
+    return {
+        "params": _full_params(kw),
+        "profiled_total_s": total,
+        "solve_ivp_fraction": ivp / total if total > 0 else math.nan,
+        "solve_ivp_calls": calls,
+        "sliding_fraction": phase / total if total > 0 else math.nan,
+        "sliding_calls": phase_calls,
+    }
+
+
+def _same(a: list[Transitions], b: list[Transitions]) -> bool:
+    """Bit-for-bit equal results (repr keeps NaN == NaN and every digit)."""
+    return [repr(t.as_dict()) for t in a] == [repr(t.as_dict()) for t in b]
+
+
+def _fig3(f_values: np.ndarray, e_values: np.ndarray) -> dict:
+    base_f, base_e = GrainParams(e=0.0), GrainParams(f=0.25)
+    t0 = time.perf_counter()
+    sf = transition_sweep(base_f, "f", f_values)
+    se = transition_sweep(base_e, "e", e_values)
+    t1 = time.perf_counter() - t0
+    pts = [replace(base_f, f=float(v)) for v in f_values]
+    pts += [replace(base_e, e=float(v)) for v in e_values]
+    t0 = time.perf_counter()
+    both = transitions_many(pts, workers=2)  # one pool for all points
+    t2 = time.perf_counter() - t0
+    serial = sf + se
+    labels = [("f", float(v), base_f.e) for v in f_values]
+    labels += [("e", float(v), base_e.f) for v in e_values]
+    return {
+        "f_values": [float(v) for v in f_values],
+        "f_sweep_e": base_f.e,
+        "e_values": [float(v) for v in e_values],
+        "e_sweep_f": base_e.f,
+        "one_process_s": t1,
+        "two_processes_s": t2,
+        "converged": sum(t.status == "converged" for t in serial),
+        "points": len(serial),
+        "not_converged": [
+            {"swept": name, "value": v, "status": t.status}
+            for (name, v, _), t in zip(labels, serial, strict=True)
+            if t.status != "converged"
+        ],
+        "identical": _same(serial, both),
+    }
+
+
+def measure(quick: bool = False) -> dict:
+    """Times (s) of the single-grain computations and of their solve_ivp baseline."""
+    repeat = 1 if quick else 3
+    n_mu = 20 if quick else 200
+    # quick: two cheap points of each sweep (f = 0.01 alone costs several seconds)
+    f_values = np.array([0.2, 0.3]) if quick else np.linspace(0.01, 0.3, 20)
+    e_values = np.array([0.35, 0.7]) if quick else np.linspace(0.0, 0.7, 20)
+    out: dict = {
+        "repeat": repeat,
+        "t_end": T_END,
+        "rtol": inspect.signature(simulate).parameters["rtol"].default,
+        "targets_s": TARGETS_S,
+    }
+    out["forward"] = [_forward(kw, repeat) for kw in FORWARD_CASES]
+    base = out["forward"][0]["solve_ivp_s"]
+    out["baseline_s"] = base
+
+    mus = np.linspace(0.01, 0.8, n_mu)
+    t_br, br = timed(lambda: branches(GrainParams(), mus), repeat)
+    out["branches"] = {
+        "n_mu": n_mu,
+        "mu_range": [float(mus[0]), float(mus[-1])],
+        "params": _full_params({}),
+        "tol": inspect.signature(branches).parameters["tol"].default,
+        "seconds": t_br,
+        "counts": {str(k): sum(o.branch == k for o in br) for k in (1, 2, 3, 4)},
+    }
+
+    out["transitions"] = []
+    for kw in TRANSITION_CASES:
+        t_tr, t = timed(lambda kw=kw: transitions(GrainParams(**kw)), 1)
+        out["transitions"].append(
+            {"params": _full_params(kw), "seconds": t_tr, **_transition_figures(t)}
+        )
+    out["profile"] = _solve_ivp_share(PROFILED_CASE)
+    out["fig3"] = _fig3(f_values, e_values)
+    return out
+
+
+def _label(params: dict, keys: tuple[str, ...] = ("mu", "e", "f", "j")) -> str:
+    return ", ".join(f"{k} = {params[k]:g}" for k in keys if k in params)
+
+
+def _s(n: int) -> str:
+    return "" if n == 1 else "s"
+
+
+def _g(x: float) -> str:
+    return f"{x:g}"
+
+
+def render(r: dict) -> str:
+    base = r["baseline_s"]
+    tg = r["targets_s"]
+    rows = []
+    for k, fw in enumerate(r["forward"]):
+        prm = fw["params"]
+        keys = ("mu", "e", "f", "j") if prm["f"] > 0.0 else ("mu", "e", "f")
+        ratio = fw["closed_form_s"] / fw["solve_ivp_s"]
+        note = (
+            (
+                f"final x agrees to {fw['dx_final']:.1e}"
+                if fw["dx_final"] > 0.0
+                else "the same final x to the last bit"
+            )
+            + f"; {fw['flights']} flights, "
+            f"{fw['contact_phases']} contact phase{_s(fw['contact_phases'])}"
+        )
+        if fw["coulomb_slides"]:
+            note += (
+                f" ({fw['coulomb_slides']} Coulomb slide{_s(fw['coulomb_slides'])}: "
+                "solve_ivp in both runs)"
+            )
+        base_note = " (the baseline)" if k == 0 else ""
+        rows.append(
+            [
+                f"forward run, t = {_g(r['t_end'])}, {_label(prm, keys)} ({fw['events']} events)",
+                ms(fw["closed_form_s"], 1),
+                "",
+                f"{ratio:.3f} against {ms(fw['solve_ivp_s'], 1)} with solve_ivp phases"
+                f"{base_note}; {note}",
+            ]
+        )
+    b = r["branches"]
+    rows.append(
+        [
+            f"all four branches, {b['n_mu']} mu in [{_g(b['mu_range'][0])}, "
+            f"{_g(b['mu_range'][1])}], e = {_g(b['params']['e'])}, f = {_g(b['params']['f'])}, "
+            f"fixed points to "
+            f"{b['tol']:.0e} (points on branches 1–4: "
+            + " / ".join(str(b["counts"][str(k)]) for k in (1, 2, 3, 4))
+            + ")",
+            sec(b["seconds"], 3),
+            f"< {_g(tg['branches'])} s",
+            f"{b['seconds'] / base:.2f} baseline runs",
+        ]
+    )
+    for t in r["transitions"]:
+        prm = t["params"]
+        keys = ("e", "f", "j") if prm["f"] > 0.0 else ("e", "f")
+        rows.append(
+            [
+                f"transitions, {_label(prm, keys)}",
+                sec(t["seconds"]),
+                "",
+                f"{t['seconds'] / base:.1f} baseline runs",
+            ]
+        )
+    f3 = r["fig3"]
+    nc = f3["not_converged"]
+    why = ""
+    if nc:
+        why = "; " + ", ".join(f"{c['swept']} = {_g(c['value'])}: {c['status']}" for c in nc)
+    sweep = (
+        f"fig. 3 sweep, {len(f3['f_values'])} f in [{_g(f3['f_values'][0])}, "
+        f"{_g(f3['f_values'][-1])}] at e = {_g(f3['f_sweep_e'])} + {len(f3['e_values'])} e in "
+        f"[{_g(f3['e_values'][0])}, {_g(f3['e_values'][-1])}] at f = {_g(f3['e_sweep_f'])}"
+    )
+    rows.append(
+        [
+            f"{sweep}, 1 process ({f3['converged']} of {f3['points']} converged{why})",
+            sec(f3["one_process_s"], 1),
+            f"< {_g(tg['fig3'])} s",
+            f"{f3['one_process_s'] / base:.0f} baseline runs",
+        ]
+    )
+    rows.append(
+        [
+            "same, 2 processes (`core_grain.sweeps.transitions_many(workers=2)`)",
+            f"**{sec(f3['two_processes_s'], 1)}**",
+            f"< {_g(tg['fig3'])} s",
+            f"{f3['two_processes_s'] / f3['one_process_s']:.2f} of 1 process; "
+            + ("identical results" if f3["identical"] else "**results differ**"),
+        ]
+    )
+
+    tr_rows = [
+        [
+            _label(t["params"], ("e", "f", "j")),
+            t["status"],
+            f"{t['mu_d']:.6f}",
+            f"{t['mu_inf']:.4f}",
+            f"{t['I_d']:.3f}",
+            f"{t['dmu']:.3f}",
+            f"{t['I_inf']:.3f} ± {t['I_inf_err']:.3f}",
+        ]
+        for t in r["transitions"]
+    ]
+    pf = r["profile"]
+    met = [
+        f"{'met' if f3[key] < tg['fig3'] else 'missed'} on {label} "
+        f"({f3[key] / tg['fig3']:.2f} × the target)"
+        for key, label in (("one_process_s", "1 process"), ("two_processes_s", "2 processes"))
+    ]
+    unprofiled = next(
+        (t["seconds"] for t in r["transitions"] if t["params"] == pf["params"]), math.nan
+    )
+    if pf["sliding_calls"] == pf["solve_ivp_calls"]:
+        who = "every one of them a contact phase without a closed form"
+    else:
+        who = (
+            f"{pf['sliding_calls']} of them ({pf['sliding_fraction']:.0%} of the time) "
+            "contact phases without a closed form"
+        )
+    return (
+        f"The baseline is the same hybrid model with every contact phase integrated by "
+        f"`scipy.integrate.solve_ivp` (DOP853, rtol = atol = {r['rtol']:.0e}, events located "
+        "by the solver's root finding): a plain solve_ivp integration of eq. (2) at the same "
+        "accuracy. Its time for the first forward run "
+        f"({ms(base, 1)}) is the unit of the last column. Forward runs and branches: best "
+        f"of {r['repeat']}; transitions and sweeps: one run each.\n\n"
+        + table(["what", "measured", "target (issue 2)", "ratio to the baseline"], rows)
+        + f"\n\nThe fig. 3 target (< {_g(tg['fig3'])} s) is "
+        + " and ".join(met)
+        + ". Under cProfile, one transitions call at "
+        f"{_label(pf['params'], ('e', 'f', 'j'))} spends {pf['solve_ivp_fraction']:.0%} of "
+        f"its time in `solve_ivp` ({pf['solve_ivp_calls']} calls, {who}: Coulomb sliding "
+        "with friction, or a phase that starts on the separatrix). cProfile slows "
+        f"Python-level calls (this call took {sec(pf['profiled_total_s'])} profiled, "
+        f"{sec(unprofiled)} unprofiled), so the share is a guide only.\n\n"
+        "Transition points found by the two timed calls, to check that runs did the same "
+        "work:\n\n"
+        + table(["parameters", "status", "mu_d", "mu_inf", "I_d", "Δmu", "I_inf"], tr_rows)
+        + "\n\nHow these times came down, step by step, is in "
+        "[docs/performance_history.md](docs/performance_history.md).\n"
+    )
 
 
 def main() -> None:
-    base_time = None
-    for kw in ({"mu": 0.3}, {"mu": 0.3, "e": 0.5, "f": 0.25, "j": 0.1}):
-        p = GrainParams(**kw)
-        start = push_state(p)
-        t_ex, a = timed(lambda p=p, s=start: simulate(p, *s, t_end=200.0))
-        t_ode, b = timed(lambda p=p, s=start: simulate(p, *s, t_end=200.0, exact_phases=False))
-        base_time = base_time or t_ode
-        print(
-            f"forward t=200 {kw}: closed-form {t_ex * 1e3:.1f} ms, solve_ivp {t_ode * 1e3:.1f} ms,"
-            f" ratio {t_ex / t_ode:.3f}; {len(a.events)} events; "
-            f"|dx_final| = {abs(a.final[0] - b.final[0]):.1e}"
-        )
-    mus = np.linspace(0.01, 0.8, 200)
-    t_br, br = timed(lambda: branches(GrainParams(), mus), repeat=3)
-    counts = {k: sum(o.branch == k for o in br) for k in (1, 2, 3, 4)}
-    print(
-        f"branches, 200 mu, e=0 f=0: {t_br:.3f} s {counts}; "
-        f"ratio to the solve_ivp forward run: {t_br / base_time:.2f}"
-    )
-    for kw in ({"e": 0.0, "f": 0.0}, {"e": 0.5, "f": 0.25, "j": 0.1}):
-        t_tr, t = timed(lambda kw=kw: transitions(GrainParams(**kw)), repeat=1)
-        print(
-            f"transitions {kw}: {t_tr:.2f} s (ratio {t_tr / base_time:.1f}); "
-            f"mu_d={t.mu_d:.6f} mu_inf={t.mu_inf:.4f} I_d={t.I_d:.3f} dmu={t.dmu:.3f} "
-            f"I_inf={t.I_inf:.3f}+-{t.I_inf_err:.3f}"
-        )
-    if "--fig3" in sys.argv:
-        t0 = time.perf_counter()
-        sf = transition_sweep(GrainParams(e=0.0), "f", np.linspace(0.01, 0.3, 20))
-        se = transition_sweep(GrainParams(f=0.25), "e", np.linspace(0.0, 0.7, 20))
-        t3 = time.perf_counter() - t0  # the 2-process run below uses one pool for all 40
-        ok = sum(t.status == "converged" for t in sf + se)
-        print(
-            f"fig. 3 sweep (20 f + 20 e), 1 process: {t3:.1f} s (ratio {t3 / base_time:.0f}); "
-            f"{ok}/40 converged"
-        )
-        t0 = time.perf_counter()
-        pts = [replace(GrainParams(e=0.0), f=float(f)) for f in np.linspace(0.01, 0.3, 20)]
-        pts += [replace(GrainParams(f=0.25), e=float(e)) for e in np.linspace(0.0, 0.7, 20)]
-        both = transitions_many(pts, workers=2)
-        sf2, se2 = both[:20], both[20:]
-        t3b = time.perf_counter() - t0
-        same = all(
-            np.array_equal([a.mu_d, a.mu_inf], [b.mu_d, b.mu_inf], equal_nan=True)
-            for a, b in zip(sf + se, sf2 + se2, strict=True)
-        )
-        print(
-            f"fig. 3 sweep, 2 processes: {t3b:.1f} s (ratio to 1 process {t3b / t3:.2f}); "
-            f"identical results: {same}"
-        )
+    standalone(measure, render, TITLE)
 
 
 if __name__ == "__main__":
