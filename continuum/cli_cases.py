@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from continuum import case_runner as cr
+from continuum.cli_options import StepProgress
 
 _EXAMPLES = """\
 Examples:
@@ -21,23 +22,6 @@ Examples:
   granflow case run phase_diagram --set e=0.3 --set n_mu=40
   granflow run my_case.toml              # a case.toml with case = "phase_diagram"
 """
-
-
-class _Bar:
-    """A one-line progress bar on stderr (only when stderr is a terminal)."""
-
-    def __init__(self, quiet: bool) -> None:
-        self.on = not quiet and sys.stderr.isatty()
-
-    def __call__(self, done: int, total: int, what: str = "") -> None:
-        if not self.on or total <= 0:
-            return
-        width = 30
-        n = round(width * done / total)
-        sys.stderr.write(f"\r[{'#' * n}{'.' * (width - n)}] {done}/{total} {what[:40]:<40}")
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
 
 
 def _add_run_options(p: argparse.ArgumentParser) -> None:
@@ -65,7 +49,14 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
         help="figure format (default: png; svg and pdf are vector)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object (run.json)")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, print nothing but errors")
+
+
+def _add_listing_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--quiet", action="store_true", help="no text output (--json still prints its object)"
+    )
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -77,12 +68,25 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     csub = case.add_subparsers(dest="case_command", metavar="CASE_COMMAND")
-    ls = csub.add_parser("list", help="the cases with one-line summaries")
-    ls.add_argument("--json", action="store_true", help="print one JSON object")
+    fmt = argparse.RawDescriptionHelpFormatter
+    ls = csub.add_parser(
+        "list",
+        help="the cases with one-line summaries",
+        epilog="Examples:\n  granflow case list\n  granflow case list --json\n",
+        formatter_class=fmt,
+    )
+    _add_listing_options(ls)
     ls.set_defaults(func=_list)
-    show = csub.add_parser("show", help="a case's parameters, units, defaults and ranges")
+    show = csub.add_parser(
+        "show",
+        help="a case's parameters, units, defaults and ranges",
+        epilog="Examples:\n  granflow case show phase_diagram\n"
+        "  granflow case show plane_shear --json\n"
+        "  granflow case show NAME --quiet     # exit status 0 if the case exists, else 2\n",
+        formatter_class=fmt,
+    )
     show.add_argument("name", metavar="NAME")
-    show.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_listing_options(show)
     show.set_defaults(func=_show)
     run = csub.add_parser(
         "run",
@@ -114,6 +118,8 @@ def _list(args: argparse.Namespace) -> int:
         rows = [{"name": c.name, "summary": c.summary, "path": str(c.path)} for c in cases]
         print(json.dumps({"cases": rows}))
         return 0
+    if args.quiet:
+        return 0
     width = max((len(c.name) for c in cases), default=4)
     for c in cases:
         print(f"{c.name:<{width}}  {c.summary}")
@@ -137,6 +143,8 @@ def _show(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"case": case.name, "summary": case.summary, "parameters": rows}))
         return 0
+    if args.quiet:
+        return 0
     print(f"{case.name}: {case.summary}\n  {case.path}\n")
     for r in rows:
         fast_txt = f" (fast: {r['fast']})" if r["fast"] != r["default"] else ""
@@ -153,15 +161,16 @@ def _execute(
     cr.check_format(case, args.fig_format)
     if not args.quiet and not args.json:
         print(f"running case {case.name} ({'fast' if args.fast else 'full'} resolution) ...")
-    res = cr.run_case(
-        case,
-        params,
-        outdir,
-        fast=args.fast,
-        progress=_Bar(args.quiet),
-        source=source,
-        fig_format=args.fig_format,
-    )
+    with StepProgress(case.name, args.quiet) as progress:
+        res = cr.run_case(
+            case,
+            params,
+            outdir,
+            fast=args.fast,
+            progress=progress,
+            source=source,
+            fig_format=args.fig_format,
+        )
     if args.json:
         print(json.dumps(cr._jsonable({**res.record, "outdir": str(res.outdir)})))
     elif not args.quiet:

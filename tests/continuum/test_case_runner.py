@@ -7,7 +7,6 @@ tests run in seconds; the real cases are run by tests/test_cases.py.
 import json
 import os
 import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
@@ -391,19 +390,20 @@ def test_bad_user_file_for_a_real_case_exit_2(tmp_path, monkeypatch, capsys):
     assert "mu_min must be smaller than mu_max" in one_error_line(capsys)
 
 
-def test_progress_bar_only_on_a_terminal(monkeypatch, capsys):
-    from continuum.cli_cases import _Bar
+def test_case_progress_bar_on_stderr_unless_quiet(capsys):
+    # the same tqdm bar as every other command: on stderr, off with --quiet
+    from continuum.cli_options import StepProgress
 
-    _Bar(quiet=False)(1, 2, "step")
-    assert capsys.readouterr().err == ""  # not a terminal: no bar
-    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
-    bar = _Bar(quiet=False)
-    bar(1, 2, "step one")
-    bar(2, 2, "done")
-    err = capsys.readouterr().err
-    assert "[###############...............] 1/2 step one" in err
-    assert err.endswith("\n")
-    _Bar(quiet=True)(1, 2, "x")
+    with StepProgress("toy", quiet=False) as bar:
+        bar(1, 2, "step one")
+        bar(2, 2, "done")
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert "toy" in captured.err
+    assert "1/2" in captured.err
+    assert "step one" in captured.err
+    with StepProgress("toy", quiet=True) as bar:
+        bar(1, 2, "x")
     assert capsys.readouterr().err == ""
 
 
