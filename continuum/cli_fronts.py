@@ -13,10 +13,14 @@ import argparse
 import csv
 import json
 import math
-import sys
 from pathlib import Path
 
-from continuum.cli_options import add_thickness_options, json_safe, thickness_from_args
+from continuum.cli_options import (
+    TimeProgress,
+    add_thickness_options,
+    json_safe,
+    thickness_from_args,
+)
 from continuum.fronts.model import ILLUSTRATIVE, FrontRheology, params_from_grain
 from continuum.fronts.scenarios import ScenarioResult, erodible_front, rigid_front
 from continuum.fronts.scheme import SchemeOptions
@@ -121,23 +125,6 @@ def rheology_from_args(args: argparse.Namespace) -> FrontRheology:
     )
 
 
-class _Progress:
-    """A one-line text progress bar on stderr."""
-
-    def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled
-
-    def __call__(self, t: float, t_end: float) -> None:
-        if not self.enabled:
-            return
-        frac = min(max(t / t_end, 0.0), 1.0)
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r  [{bar:<30s}] {100 * frac:5.1f}%  t = {t:.1f}")
-        if frac >= 1.0:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-
 def write_csv(result: ScenarioResult, path: str | Path) -> Path:
     """Columns t, x, h, u, b (units d, sqrt(g d), sqrt(d/g)) for every snapshot."""
     p = Path(path)
@@ -183,36 +170,41 @@ def _text(summary: dict[str, object]) -> str:
 def run(args: argparse.Namespace) -> int:
     rheology = rheology_from_args(args)
     opts = SchemeOptions(cfl=args.cfl, order=args.order)
-    progress = _Progress(not args.quiet)
-    common = {"options": opts, "n_snapshots": args.snapshots, "progress": progress}
-    if args.scenario == "rigid":
-        length = 200.0 if args.length is None else args.length
-        cells = int(2 * length) if args.cells is None else args.cells
-        result = rigid_front(
-            rheology,
-            alpha_deg=args.alpha,
-            h_inf=args.h_inf,
-            length=length,
-            cells=cells,
-            t_end=args.t_end,
-            **common,
-        )
-    else:
-        length = 400.0 if args.length is None else args.length
-        cells = int(2 * length) if args.cells is None else args.cells
-        t_end = 300.0 if args.t_end is None else args.t_end
-        result = erodible_front(
-            rheology,
-            alpha_deg=args.alpha,
-            bed=args.bed,
-            trigger=args.trigger,
-            h_in=args.h_in,
-            erosion_speed=args.erosion_speed,
-            length=length,
-            cells=cells,
-            t_end=t_end,
-            **common,
-        )
+    with TimeProgress(None, f"front {args.scenario}", args.quiet, unit="sqrt(d/g)") as bar:
+        # the scheme reports progress(t, t_end) at every stored snapshot
+        common = {"options": opts, "n_snapshots": args.snapshots, "progress": bar}
+        if args.scenario == "rigid":
+            length = 200.0 if args.length is None else args.length
+            cells = int(2 * length) if args.cells is None else args.cells
+            result = rigid_front(
+                rheology,
+                alpha_deg=args.alpha,
+                h_inf=args.h_inf,
+                length=length,
+                cells=cells,
+                t_end=args.t_end,
+                **common,
+            )
+        else:
+            length = 400.0 if args.length is None else args.length
+            cells = int(2 * length) if args.cells is None else args.cells
+            t_end = 300.0 if args.t_end is None else args.t_end
+            result = erodible_front(
+                rheology,
+                alpha_deg=args.alpha,
+                bed=args.bed,
+                trigger=args.trigger,
+                h_in=args.h_in,
+                erosion_speed=args.erosion_speed,
+                length=length,
+                cells=cells,
+                t_end=t_end,
+                **common,
+            )
+    return _report(args, result)
+
+
+def _report(args: argparse.Namespace, result: ScenarioResult) -> int:
     summary = json_safe(result.summary())
     if args.csv:
         summary["csv"] = str(write_csv(result, args.csv))

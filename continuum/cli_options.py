@@ -360,12 +360,17 @@ class TimeProgress:
     """
 
     def __init__(self, t_end: float | None, desc: str, quiet: bool, unit: str = "s") -> None:
-        t_fmt = "t = {n:.4g}" + ("" if t_end is None else "/{total:.4g}") + f" {unit}"
+        self.unit = unit
+        self.bar = progress_bar(t_end, desc, quiet, bar_format=self._format(t_end))
+
+    def _format(self, t_end: float | None) -> str:
         if t_end is None:
-            fmt = "{desc}: " + t_fmt + " [{elapsed}]"
-        else:
-            fmt = "{desc}: {percentage:3.0f}%|{bar}| " + t_fmt + " [{elapsed}<{remaining}]"
-        self.bar = progress_bar(t_end, desc, quiet, bar_format=fmt)
+            return "{desc}: t = {n:.4g} " + self.unit + " [{elapsed}]"
+        return (
+            "{desc}: {percentage:3.0f}%|{bar}| t = {n:.4g}/{total:.4g} "
+            + self.unit
+            + " [{elapsed}<{remaining}]"
+        )
 
     def __call__(self, t: float, t_end: float | None = None) -> None:
         bar = self.bar
@@ -373,6 +378,7 @@ class TimeProgress:
             return
         if t_end is not None and bar.total != t_end:
             bar.total = t_end
+            bar.bar_format = self._format(t_end)
         top = bar.total if bar.total is not None else math.inf
         bar.update(min(float(t), top) - bar.n)
 

@@ -29,6 +29,7 @@ import numpy as np
 
 from continuum.cli import UsageError
 from continuum.cli_options import (
+    TimeProgress,
     add_law_options,
     add_material_options,
     add_output_options,
@@ -78,6 +79,17 @@ class _CsvStream:
     def close(self) -> None:
         if self.fh is not None:
             self.fh.close()
+
+
+class _Snapshots:
+    """The solver's snapshot callback: CSV stream and progress bar over simulated time."""
+
+    def __init__(self, stream: _CsvStream, bar: TimeProgress) -> None:
+        self.stream, self.bar = stream, bar
+
+    def __call__(self, t: float, alpha_deg: float, state: str, u: np.ndarray) -> None:
+        self.stream(t, alpha_deg, state, u)
+        self.bar(t)
 
 
 def _add_numerics(p: argparse.ArgumentParser, cells: int) -> None:
@@ -236,13 +248,16 @@ def run_incline_transient(args: argparse.Namespace) -> int:
             raise UsageError(msg)
         u0 = start.u
     stream = _CsvStream(args.csv, z, material)
+    # open-ended runs (no --t-end: until steady) show the simulated time only
+    bar = TimeProgress(t_end, "incline-transient", args.quiet)
     try:
         result = solve_incline_transient(
             material, law, alpha_deg=alpha, h=args.h, n_cells=args.cells, n_eff=args.n_eff,
             pressure=args.pressure, thickness=thickness, t_end=t_end, u_initial=u0,
-            options=opts, on_snapshot=stream,
+            options=opts, on_snapshot=_Snapshots(stream, bar),
         )  # fmt: skip
     finally:
+        bar.close()
         stream.close()
     summary = _summary(result, material)
     summary.update({"alpha_deg": args.alpha, "h": args.h, "pressure": args.pressure})
@@ -273,13 +288,15 @@ def run_shear_transient(args: argparse.Namespace) -> int:
         raise UsageError(msg)
     z = (np.arange(args.cells) + 0.5) * args.gap / args.cells
     stream = _CsvStream(args.csv, z, material)
+    bar = TimeProgress(args.t_end, "shear-transient", args.quiet)
     try:
         result = solve_shear_transient(
             material, law, gap=args.gap, p_wall=args.p_wall, v_wall=args.v_wall,
             tau_wall=args.tau, gravity=args.gravity, n_cells=args.cells, n_eff=args.n_eff,
-            t_end=args.t_end, options=opts, on_snapshot=stream,
+            t_end=args.t_end, options=opts, on_snapshot=_Snapshots(stream, bar),
         )  # fmt: skip
     finally:
+        bar.close()
         stream.close()
     summary = _summary(result, material)
     summary.update({"gap": args.gap, "p_wall": args.p_wall, "gravity": args.gravity})
