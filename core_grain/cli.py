@@ -3,6 +3,9 @@
 Sub-commands: ``transitions`` (mu_s, mu_d, mu_inf, I_d, dmu, I_inf as JSON),
 ``branches`` (the four branches of the seed's fig. 2 as CSV, with a plot) and
 ``simulate`` (one trajectory as CSV, with a plot).
+
+The progress bars come from :mod:`continuum.cli_options`, shared by every ``granflow``
+command (this is the CLI layer; the model modules of core_grain never import continuum).
 """
 
 from __future__ import annotations
@@ -15,7 +18,10 @@ import sys
 
 import numpy as np
 
+from continuum.cli_options import StepProgress, TimeProgress, busy, json_safe
 from core_grain.params import J_SEED, GrainParams
+
+_FMT = argparse.RawDescriptionHelpFormatter
 
 
 def parse_range(text: str, name: str = "--mu") -> np.ndarray:
@@ -55,12 +61,14 @@ def _params(args, mu: float = 0.3) -> GrainParams:
 def _cmd_transitions(args) -> int:
     from core_grain.transitions import transitions
 
-    t = transitions(_params(args), tol_mu=args.tol)
+    p = _params(args)
+    with busy("transitions", args.quiet):  # no progress hook: elapsed time
+        t = transitions(p, tol_mu=args.tol)
     out = t.as_dict()
     out["params"] = {"e": args.e, "f": args.f, "j": args.j, "lam": args.lam}
     if args.json:
-        print(json.dumps(out, indent=2, default=float))
-    else:
+        print(json.dumps(json_safe(out), indent=2, default=float))
+    elif not args.quiet:
         for k in ("mu_s", "mu_d", "mu_inf", "I_d", "dmu", "I_inf"):
             print(f"{k:7s} {out[k]:.6g}")
         print(f"status  {t.status}: {t.message}")
@@ -75,21 +83,24 @@ def _cmd_branches(args) -> int:
         msg = f"--mu={args.mu!r}: mu must lie in [0, 10]"
         raise ValueError(msg)
     p = _params(args)
-    rows = branches(p, mus)
-    with open(args.csv, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["branch", "mu", "v", "phi", "stable", "multiplier"])
-        for o in rows:
-            w.writerow(
-                [
-                    o.branch,
-                    f"{o.mu:.10g}",
-                    f"{o.v:.10g}",
-                    f"{o.phi:.10g}",
-                    int(o.stable),
-                    f"{o.multiplier:.10g}",
-                ]
-            )
+    with busy("branches", args.quiet):  # no progress hook: elapsed time
+        rows = branches(p, mus)
+    columns = ("branch", "mu", "v", "phi", "stable", "multiplier")
+    if args.csv:
+        with open(args.csv, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(columns)
+            for o in rows:
+                w.writerow(
+                    [
+                        o.branch,
+                        f"{o.mu:.10g}",
+                        f"{o.v:.10g}",
+                        f"{o.phi:.10g}",
+                        int(o.stable),
+                        f"{o.multiplier:.10g}",
+                    ]
+                )
     if args.plot:
         import matplotlib.pyplot as plt
 
@@ -99,11 +110,30 @@ def _cmd_branches(args) -> int:
         plot_phase_diagram_v(rows, ax=ax_v, params=p)
         plot_phase_diagram_phi(rows, ax=ax_phi, params=p)
         save_figure(fig, args.plot)
-    if not args.quiet:
-        counts = {b: sum(o.branch == b for o in rows) for b in (1, 2, 3, 4)}
-        print(
-            f"wrote {len(rows)} branch points to {args.csv} (per branch: {counts})", file=sys.stderr
-        )
+    counts = {b: sum(o.branch == b for o in rows) for b in (1, 2, 3, 4)}
+    if args.json:
+        out = {
+            "params": {"e": args.e, "f": args.f, "j": args.j, "lam": args.lam},
+            "n_mu": int(mus.size),
+            "counts": {str(b): n for b, n in counts.items()},
+            "points": [
+                {
+                    "branch": o.branch,
+                    "mu": o.mu,
+                    "v": o.v,
+                    "phi": o.phi,
+                    "stable": bool(o.stable),
+                    "multiplier": o.multiplier,
+                }
+                for o in rows
+            ],
+            "csv": args.csv,
+            "plot": args.plot,
+        }
+        print(json.dumps(json_safe(out), default=float))
+    elif not args.quiet:
+        where = f" to {args.csv}" if args.csv else ""
+        print(f"wrote {len(rows)} branch points{where} (per branch: {counts})", file=sys.stderr)
     return 0
 
 
@@ -121,25 +151,27 @@ def _cmd_simulate(args) -> int:
     if not 1 <= args.samples <= 10_000_000:
         msg = f"--samples={args.samples} is out of range: must lie in [1, 1e7]"
         raise ValueError(msg)
-    tr = simulate(p, x0, y0, vx0, vy0, args.omega0, args.t_end)
+    with TimeProgress(args.t_end, "simulate", args.quiet, unit="") as bar:
+
+        def tick(ev) -> bool:  # called at every event; never stops the run
+            bar(ev.t)
+            return False
+
+        tr = simulate(p, x0, y0, vx0, vy0, args.omega0, args.t_end, stop=tick)
     t = np.linspace(0.0, args.t_end, args.samples)
     x, y = tr.positions(t)
     modes = tr.modes(t)
-    cv = coarse_velocity(tr, t)
-    with open(args.csv, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["t", "x", "y", "mode", "v_coarse", "v_defined"])
-        for row in zip(t, x, y, modes, cv.v, cv.defined, strict=True):
-            w.writerow(
-                [
-                    f"{row[0]:.10g}",
-                    f"{row[1]:.12g}",
-                    f"{row[2]:.12g}",
-                    int(row[3]),
-                    f"{row[4]:.10g}",
-                    int(row[5]),
-                ]
-            )
+    # v(t) = 1/tau(t) is a root search per sample (the slow part): by chunks, for the bar
+    chunks = np.array_split(np.arange(t.size), min(t.size, 100))
+    v = np.empty(t.size)
+    defined = np.empty(t.size, dtype=bool)
+    with StepProgress("coarse velocity", args.quiet, unit="sample") as step:
+        for idx in chunks:
+            part = coarse_velocity(tr, t[idx])
+            v[idx], defined[idx] = part.v, part.defined
+            step(int(idx[-1]) + 1, t.size)
+    if args.csv:
+        _write_trajectory(args.csv, t, x, y, modes, v, defined)
     if args.plot:
         from core_grain.plotting import plot_trajectory, save_figure
 
@@ -151,14 +183,31 @@ def _cmd_simulate(args) -> int:
         "counts": tr.counts,
         "x_final": tr.final[0],
         "rtol": tr.rtol,
+        "csv": args.csv,
     }
     if args.json:
-        print(json.dumps(summary, indent=2, default=float))
+        print(json.dumps(json_safe(summary), indent=2, default=float))
     elif not args.quiet:
-        print(
-            f"{tr.status}: {tr.message}; {len(tr.events)} events; wrote {args.csv}", file=sys.stderr
-        )
+        where = f"; wrote {args.csv}" if args.csv else ""
+        print(f"{tr.status}: {tr.message}; {len(tr.events)} events{where}", file=sys.stderr)
     return 0 if tr.success else 1
+
+
+def _write_trajectory(path, t, x, y, modes, v, defined) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t", "x", "y", "mode", "v_coarse", "v_defined"])
+        for row in zip(t, x, y, modes, v, defined, strict=True):
+            w.writerow(
+                [
+                    f"{row[0]:.10g}",
+                    f"{row[1]:.12g}",
+                    f"{row[2]:.12g}",
+                    int(row[3]),
+                    f"{row[4]:.10g}",
+                    int(row[5]),
+                ]
+            )
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -176,21 +225,42 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     grain.set_defaults(func=lambda _a: (grain.print_help(), 2)[1])
 
-    t = gsub.add_parser("transitions", help="mu_s, mu_d, mu_inf, I_d, dmu, I_inf")
+    t = gsub.add_parser(
+        "transitions",
+        help="mu_s, mu_d, mu_inf, I_d, dmu, I_inf",
+        description="The transition points of the seed's fig. 3 at one (e, f).",
+        epilog="Examples:\n  granflow grain transitions --e 0 --f 0 --json\n"
+        "  granflow grain transitions --e 0.5 --f 0.4 --lam 1.2\n",
+        formatter_class=_FMT,
+    )
     _add_params(t)
     t.add_argument("--tol", type=float, default=1e-6, help="bisection tolerance on mu")
-    t.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_out(t, csv=False, plot=False)
     t.set_defaults(func=_cmd_transitions)
 
-    b = gsub.add_parser("branches", help="the four branches of fig. 2 as CSV")
+    b = gsub.add_parser(
+        "branches",
+        help="the four branches of fig. 2 (CSV, plot, JSON)",
+        description="Branches 1-4 of the seed's fig. 2 (v and phi against mu).",
+        epilog="Examples:\n"
+        "  granflow grain branches --mu 0.02:0.8:100 --csv b.csv --plot fig2.png\n"
+        "  granflow grain branches --mu 0.1:0.5:9 --e 0.3 --json\n",
+        formatter_class=_FMT,
+    )
     _add_params(b)
     b.add_argument("--mu", required=True, help="START:STOP:COUNT")
-    b.add_argument("--csv", required=True, help="output CSV: branch,mu,v,phi,stable,multiplier")
-    b.add_argument("--plot", help="figure file (.png, .svg, .pdf): figs. 2a and 2b")
-    b.add_argument("--quiet", action="store_true")
+    _add_out(b, csv="output CSV: branch,mu,v,phi,stable,multiplier", plot="figs. 2a and 2b")
     b.set_defaults(func=_cmd_branches)
 
-    s = gsub.add_parser("simulate", help="one trajectory as CSV")
+    s = gsub.add_parser(
+        "simulate",
+        help="one trajectory (CSV, plot, JSON summary)",
+        description="One trajectory of the grain (eq. 2) from a push out of the hollow.",
+        epilog="Examples:\n"
+        "  granflow grain simulate --mu 0.3 --t-end 50 --csv traj.csv --plot traj.png\n"
+        "  granflow grain simulate --mu 0.45 --e 0.5 --t-end 200 --samples 500 --json\n",
+        formatter_class=_FMT,
+    )
     _add_params(s, mu=True)
     s.add_argument("--t-end", type=float, default=50.0, help="duration, sqrt(m/(P d)) units")
     s.add_argument(
@@ -203,8 +273,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         s.add_argument(f"--{k}", type=float, default=None, help=f"initial {k} (overrides --push)")
     s.add_argument("--omega0", type=float, default=0.0, help="initial spin")
     s.add_argument("--samples", type=int, default=2001, help="time samples written")
-    s.add_argument("--csv", required=True, help="output CSV: t,x,y,mode,v_coarse,v_defined")
-    s.add_argument("--plot", help="figure file (.png, .svg, .pdf)")
-    s.add_argument("--json", action="store_true", help="print a JSON summary")
-    s.add_argument("--quiet", action="store_true")
+    _add_out(s, csv="output CSV: t,x,y,mode,v_coarse,v_defined", plot="the trajectory")
     s.set_defaults(func=_cmd_simulate)
+
+
+def _add_out(p: argparse.ArgumentParser, csv: str | None = None, plot: str | None = None) -> None:
+    g = p.add_argument_group("output")
+    g.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    if csv:
+        g.add_argument("--csv", metavar="FILE", help=csv)
+    if plot:
+        g.add_argument("--plot", metavar="FILE", help=f"figure file (.png, .svg, .pdf): {plot}")
+    g.add_argument("--quiet", action="store_true", help="no progress bar and no text output")

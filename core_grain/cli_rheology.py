@@ -17,24 +17,13 @@ import json
 import math
 import sys
 
-from tqdm import tqdm
-
+from continuum.cli_options import busy, json_safe, progress_bar
 from core_grain.cli import parse_range
 from core_grain.params import J_SEED
 
 
-def _json_safe(obj):
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    return obj
-
-
 def _print_json(obj) -> None:
-    print(json.dumps(_json_safe(obj), indent=2, default=float))
+    print(json.dumps(json_safe(obj), indent=2, default=float))
 
 
 def _add_grain(p: argparse.ArgumentParser) -> None:
@@ -55,7 +44,7 @@ def _add_out(p: argparse.ArgumentParser, csv_help: str | None) -> None:
 
 
 def _bar(args, total: int, desc: str):
-    return tqdm(total=total, desc=desc, disable=args.quiet, file=sys.stderr, leave=False)
+    return progress_bar(total, desc, args.quiet)
 
 
 def _floats(text: str, name: str) -> list[float]:
@@ -73,9 +62,10 @@ def _floats(text: str, name: str) -> list[float]:
 def _cmd_rheology(args) -> int:
     from continuum.grain_law import exponential_law_from_grain
 
-    law, rep = exponential_law_from_grain(
-        args.e, args.f, args.j, args.lam, n_mu=args.n_mu, fit_fraction=args.fit_fraction
-    )
+    with busy("steady curve and fit", args.quiet):
+        law, rep = exponential_law_from_grain(
+            args.e, args.f, args.j, args.lam, n_mu=args.n_mu, fit_fraction=args.fit_fraction
+        )
     out = rep.to_dict()
     if args.json:
         _print_json(out)
@@ -97,7 +87,8 @@ def _cmd_friction(args) -> int:
 
     mus = _floats(args.mus, "--mus")
     pushes = _floats(args.pushes, "--pushes")
-    curve = steady_curve(args.e, args.f, args.j, args.lam, n_mu=args.n_mu)
+    with busy("steady curve", args.quiet):
+        curve = steady_curve(args.e, args.f, args.j, args.lam, n_mu=args.n_mu)
     if curve.status != "converged":
         msg = f"no steady curve: {curve.message}"
         raise RuntimeError(msg)
