@@ -16,6 +16,12 @@ from pathlib import Path
 from continuum.fitting import LAWS, FitResult, fit_law
 from continuum.io_data import load_friction_data
 
+_FIT_EXAMPLES = """\
+Examples:
+  granflow fit --data cases/data/lammps_chute_mu_I.csv --law exponential --json
+  granflow fit --data my.csv --law jop --plot fig5a.png
+"""
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -26,6 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "The CSV needs columns I and mu, optionally sigma (uncertainty of mu) and "
             "series (a label per point); '#' lines are comments."
         ),
+        epilog=_FIT_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument(
         "--data", required=True, metavar="FILE.csv", help="CSV with columns I, mu[, sigma]"

@@ -56,6 +56,26 @@ def _floats(text: str) -> list[float]:
         raise argparse.ArgumentTypeError(msg) from None
 
 
+_INCLINE_EXAMPLES = """\
+Examples:
+  granflow incline --alpha 25 --h 0.01 --d 5e-4 --json
+  granflow incline --alpha 25 --h 0.005 --law exponential --mu-d 0.38 --dmu 0.26 --i-d 0.3 \\
+      --csv u.csv --plot u.png
+"""
+
+_HSTOP_EXAMPLES = """\
+Examples:
+  granflow hstop --theta-1 20.9 --theta-2 32.76 --thickness-l 1e-3 --kappa 0.9 --plot hstop.png
+  granflow hstop --thickness-data theta_stop.csv --json
+"""
+
+_SHEAR_EXAMPLES = """\
+Examples:
+  granflow shear --gap 0.02 --v-wall 0.05 --p-wall 100 --gravity --json
+  granflow shear --gap 0.02 --tau 40 --p-wall 100 --plot shear.png
+"""
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "incline",
@@ -64,6 +84,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Steady uniform flow of a layer of thickness h on a slope alpha with a mu(I) "
             "law. P = rho g (h - z + d) cos(alpha) (seed, default) or hydrostatic."
         ),
+        epilog=_INCLINE_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--alpha", type=float, required=True, metavar="DEG", help="slope in degrees")
     p.add_argument("--h", type=float, required=True, metavar="H", help="layer thickness in m")
@@ -87,6 +109,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Threshold curves of a thickness law and the flow rule Fr = u_mean/sqrt(g h "
             "cos alpha) against h/h_stop(alpha) (Pouliquen 1999). Needs a thickness law."
         ),
+        epilog=_HSTOP_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     q.add_argument("--alpha-min", type=float, default=15.0, metavar="DEG")
     q.add_argument("--alpha-max", type=float, default=40.0, metavar="DEG")
@@ -119,6 +143,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Top wall at z = D moving at V (or driven at tau) under normal stress P_w; "
             "with --gravity, P grows with depth and the flow localises at the moving wall."
         ),
+        epilog=_SHEAR_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     add_shear_cell_options(s)
     s.add_argument("--n-points", type=int, default=201, help="grid points (default 201)")

@@ -27,6 +27,13 @@ from continuum.fronts.scheme import SchemeOptions
 from continuum.rheology import ExponentialLaw
 from core_grain.params import GrainParams
 
+_FRONT_EXAMPLES = """\
+Examples:
+  granflow front --scenario rigid --alpha 16.7 --cells 600 --json
+  granflow front --scenario erodible --alpha 16.7 --trigger feed --plot front.png \\
+      --animate front.gif --csv front.csv
+"""
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -37,6 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "times in sqrt(d/g). Rheology: illustrative single-grain values for (e, f), "
             "overridable one by one."
         ),
+        epilog=_FRONT_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--scenario", choices=("rigid", "erodible"), required=True)
     p.add_argument(

@@ -107,6 +107,22 @@ def _add_numerics(p: argparse.ArgumentParser, cells: int) -> None:
     )  # fmt: skip
 
 
+_INCLINE_EXAMPLES = """\
+Examples:
+  granflow incline-transient --alpha 25 --h 0.01 --csv u_zt.csv --plot u_zt.png
+  granflow incline-transient --alpha 18 --from-alpha 25 --h 0.01 --law exponential --json
+  granflow incline-transient --alpha 22 --ramp-to 29 --ramp-time 40 --h 0.005 --law exponential \\
+      --thickness-curve stop --theta-1 20 --theta-2 32 --thickness-l 0.002 --kappa 0.85 \\
+      --dt-max 0.1 --plot loop.png
+"""
+
+_SHEAR_EXAMPLES = """\
+Examples:
+  granflow shear-transient --gap 0.01 --p-wall 100 --v-wall 0.05 --gravity --json
+  granflow shear-transient --gap 0.01 --p-wall 100 --tau 45 --t-end 2 --plot u_zt.png
+"""
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "incline-transient",
@@ -117,6 +133,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "--t-end. --ramp-to/--ramp-time raise alpha linearly to the given slope and "
             "lower it back (hysteresis loop). Writes u(z, t) as CSV and a space-time plot."
         ),
+        epilog=_INCLINE_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--alpha", type=float, required=True, metavar="DEG", help="slope in degrees")
     p.add_argument("--h", type=float, required=True, metavar="H", help="layer thickness in m")
@@ -141,6 +159,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Solves rho du/dt = d tau/dz across the gap from rest; the top wall moves at V "
             "or is driven at tau under the normal stress P_w."
         ),
+        epilog=_SHEAR_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     add_shear_cell_options(s)
     add_material_options(s)
