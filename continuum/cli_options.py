@@ -263,10 +263,16 @@ def json_safe(obj: Any) -> Any:
 def progress_bar(total: float | None, desc: str, quiet: bool, **kw: Any) -> tqdm:
     """A tqdm bar on stderr, disabled by ``--quiet``, erased when closed.
 
-    Use it as a context manager; ``kw`` goes to :class:`tqdm.tqdm` (``unit``,
-    ``bar_format``, ...).
+    Nothing is drawn before the first update, so bad input rejected before any work
+    leaves stderr to its one error line. Use it as a context manager; ``kw`` goes to
+    :class:`tqdm.tqdm` (``unit``, ``bar_format``, ``delay``, ...).
     """
-    opts: dict[str, Any] = {"file": sys.stderr, "leave": False, "dynamic_ncols": True}
+    opts: dict[str, Any] = {
+        "file": sys.stderr,
+        "leave": False,
+        "dynamic_ncols": True,
+        "delay": 1e-3,  # s: no initial draw at creation
+    }
     opts.update(kw)
     return tqdm(total=total, desc=desc, disable=quiet, **opts)
 

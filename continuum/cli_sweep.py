@@ -38,7 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "the current directory for NAME.toml), "
             "assembled into OUT/results.nc (netCDF-4, xarray). See docs/sweeps.md."
         ),
-        epilog=__doc__.split("Exit status")[0].split("Examples::")[1],
+        epilog="Examples:" + __doc__.split("Exit status")[0].split("Examples::")[1],
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("file", nargs="?", metavar="FILE.toml", help="the sweep file")
@@ -77,7 +77,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _list(as_json: bool) -> int:
+def _list(as_json: bool, quiet: bool = False) -> int:
     from continuum.sweep.tasks import REGISTRY
 
     if as_json:
@@ -98,6 +98,8 @@ def _list(as_json: bool) -> int:
         }
         print(json.dumps(json_safe(obj)))
         return 0
+    if quiet:
+        return 0
     for name, c in REGISTRY.items():
         print(f"{name}: {c.summary}")
         for p in c.params:
@@ -109,7 +111,7 @@ def _list(as_json: bool) -> int:
     return 0
 
 
-def _status(spec: SweepSpec, out: Path, as_json: bool) -> int:
+def _status(spec: SweepSpec, out: Path, as_json: bool, quiet: bool = False) -> int:
     """Counts by status from the records alone; nothing is computed or written."""
     from continuum.sweep.store import open_sweep
 
@@ -124,7 +126,7 @@ def _status(spec: SweepSpec, out: Path, as_json: bool) -> int:
     counts = {k: values.count(k) for k in ("ok", "failed", "error", "crashed", "pending")}
     if as_json:
         print(json.dumps({"out": str(out), "points": spec.size, **counts}))
-    else:
+    elif not quiet:
         print(f"{out}: {spec.size} points; " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     return 0 if counts["pending"] == 0 else 1
 
@@ -134,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     from continuum.sweep.runner import run_sweep
 
     if args.list:
-        return _list(args.json)
+        return _list(args.json, args.quiet)
     if args.file is None:
         msg = "sweep needs FILE.toml (or --list)"
         raise UsageError(msg)
@@ -148,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
     spec = load_sweep(path)
     out = Path(args.out) if args.out else Path(path.stem + ".sweep")  # in the working dir
     if args.status:
-        return _status(spec, out, args.json)
+        return _status(spec, out, args.json, args.quiet)
     summary = run_sweep(
         spec,
         out,

@@ -42,9 +42,10 @@ def test_gas_cli_writes_csv_plot_and_json(tmp_path, capsys):
 
 
 def test_gas_cli_progress_bar_on_stderr(capsys):
-    assert (
-        main(["grain", "gas", "--mu", "0.6:0.6:1", "--ensemble", "3", "--n-collisions", "10"]) == 1
-    )  # one point cannot fit mu_g: computation status 1
+    # long enough (~0.5 s) for the bar to be drawn: none is drawn before the first
+    # update after tqdm's 0.1 s interval
+    argv = ["grain", "gas", "--mu", "0.6:0.6:1", "--ensemble", "200", "--n-collisions", "200"]
+    assert main(argv) == 1  # one point cannot fit mu_g: computation status 1
     err = capsys.readouterr().err
     assert "gas runs" in err
     assert "mu_g" in err
