@@ -1,35 +1,37 @@
-"""Benchmark of the transient FiPy solvers (continuum.transient), issue 4.
+"""Benchmark of the transient FiPy solvers (continuum.transient), issues 4 and 7.
 
-Measures, on this machine, in one run:
+Measures, in one run:
 
 * the start-up from rest to the steady state of a 20 d layer on 200 cells (target
-  < 10 s), with its step and FiPy-solve counts, against two baselines measured here:
-  one FiPy assembly + solve of the same linear system, and the steady closed-form
-  solver (continuum.incline) on the same grid;
-* a cProfile of that run, grouped into FiPy matrix assembly, the linear solve, and
-  the NumPy residuals / line search;
-* the convergence table: L2 error against the closed form at 50, 100, 200 and 400
-  cells and the observed order (polyfit of log error against log dz);
-* plane shear start-up on 100 cells, with and without gravity.
+  < 10 s), with its step, Newton and FiPy-solve counts, against two baselines measured
+  here: one FiPy assembly + solve of the same linear system, and the steady solver
+  (continuum.incline) on the same grid;
+* a cProfile of that run, grouped into FiPy matrix assembly, the FiPy linear solve,
+  the NumPy residuals (line search included) and the LU of the chord steps;
+* the convergence table and the cost growth with the number of cells: L2 error against
+  the closed form, steps, solves, wall and CPU at 50, 100, 200, 400 and 800 cells; the
+  observed order (polyfit of log error against log dz) and the exponent of the CPU
+  time in the number of cells;
+* plane shear start-up on 100 cells, without and with gravity.
 
-Run: ``python benchmarks/bench_continuum_transient.py [--quick]`` (--quick: no 400 cells,
-no profile).
+Run: ``python benchmarks/bench_continuum_transient.py [--quick] [--json FILE]``
 """
 
 from __future__ import annotations
 
-import argparse
 import cProfile
-import io
 import math
 import pstats
 import time
 
 import numpy as np
+from _report import best, ms, sec, standalone, table
 
 from continuum.incline import incline_closed_form, solve_incline
 from continuum.material import EXPONENTIAL_ILLUSTRATIVE, JOP_GLASS_BEADS, Material
 from continuum.transient import solve_incline_transient, solve_shear_transient
+
+TITLE = "Transient continuum flows"
 
 M = Material()
 H = 20 * M.d
@@ -43,17 +45,8 @@ def _timed(fn, *args, **kwargs):
     return out, time.perf_counter() - w, time.process_time() - c
 
 
-def _best(fn, repeat: int = 7) -> float:
-    best = math.inf
-    for _ in range(repeat):
-        w = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - w)
-    return best
-
-
-def _one_fipy_solve(n: int) -> float:
-    """Best wall time of one assembly + solve of the Newton system on n cells."""
+def _one_fipy_solve(n: int, repeat: int) -> float:
+    """Best wall time (s) of one assembly + solve of the Newton system on n cells."""
     import fipy as fp
 
     mesh = fp.Grid1D(nx=n, dx=H / n)
@@ -70,7 +63,8 @@ def _one_fipy_solve(n: int) -> float:
         coeff.setValue(1.0 + 1e-3 * k[0])  # a new coefficient each time, as in Newton
         eq.solve(var=delta)
 
-    return _best(solve, 20)
+    solve()  # first call builds FiPy's caches
+    return best(solve, 1, repeat)
 
 
 def _l2(r) -> float:
@@ -79,92 +73,189 @@ def _l2(r) -> float:
     return float(np.sqrt(np.sum((r.u_final - ref) ** 2) / np.sum(ref**2)))
 
 
-def startup(n: int = 200) -> None:
-    print(f"== start-up from rest to steady, {n} cells, h = 20 d, alpha = {ALPHA} deg, "
-          f"exponential law (mu_d={LAW.mu_d}, dmu={LAW.dmu}, I_d={LAW.i_d})")  # fmt: skip
+def _run(n: int, repeat_solve: int) -> dict:
     r, wall, cpu = _timed(solve_incline_transient, M, LAW, alpha_deg=ALPHA, h=H, n_cells=n)
-    per_solve = _one_fipy_solve(n)
-    z = r.z
-    steady = _best(lambda: solve_incline(ALPHA, H, LAW, M, z=z))
-    print(f"status {r.status}: {r.message}")
-    print(f"wall {wall:.2f} s, cpu {cpu:.2f} s (target < 10 s); {r.n_steps} steps, "
-          f"{r.n_newton} Newton iterations, {r.n_fipy_solves} of them FiPy assemblies "
-          f"+ solves ({r.n_fipy_solves / max(r.n_steps, 1):.1f} per step), the rest "
-          "chord steps")  # fmt: skip
-    print(f"baseline: one FiPy assembly + solve {1e3 * per_solve:.2f} ms -> the run is "
-          f"{wall / per_solve:.0f} solves' worth ({r.n_fipy_solves} done)")  # fmt: skip
-    print(f"baseline: steady solver on the same grid {1e3 * steady:.3f} ms -> ratio "
-          f"{wall / steady:.3g}")  # fmt: skip
     hist = r.history
-    print(f"L2 error vs closed form {_l2(r):.3e}; final steady residual "
-          f"{hist.steady_residual[-1]:.2e}; max momentum imbalance / driving "
-          f"{np.max(hist.momentum_imbalance) / np.max(hist.driving):.2e}")  # fmt: skip
+    return {
+        "cells": n,
+        "dz_over_d": H / n / M.d,
+        "status": r.status,
+        "message": r.message,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "steps": int(r.n_steps),
+        "newton": int(r.n_newton),
+        "fipy_solves": int(r.n_fipy_solves),
+        "l2_error": _l2(r),
+        "steady_residual": float(hist.steady_residual[-1]),
+        "momentum_imbalance": float(np.max(hist.momentum_imbalance) / np.max(hist.driving)),
+        "one_fipy_solve_s": _one_fipy_solve(n, repeat_solve),
+    }
 
 
-def profile(n: int = 200) -> None:
-    print(f"== cProfile of the {n}-cell start-up")
+def _profile(n: int) -> dict:
+    """cProfile of the n-cell start-up, grouped (cumulative times, s)."""
     pr = cProfile.Profile()
     pr.enable()
     solve_incline_transient(M, LAW, alpha_deg=ALPHA, h=H, n_cells=n)
     pr.disable()
-    st = pstats.Stats(pr, stream=io.StringIO())
-    total = st.total_tt
+    st = pstats.Stats(pr)
 
     def cum(fragment: str, func: str) -> float:
         return sum(v[3] for k, v in st.stats.items() if fragment in k[0] and k[2] == func)
 
-    build = cum("fipy/terms/term.py", "_prepareLinearSystem")
-    solve_all = cum("fipy/terms/term.py", "solve")
-    residual = cum("continuum/transient.py", "residual")
-    chord = cum("continuum/transient.py", "_factorise")
-    print(f"total {total:.2f} s (profiled); FiPy Term.solve {solve_all:.2f} s "
-          f"({100 * solve_all / total:.0f} %), of which matrix assembly "
-          f"(_prepareLinearSystem) {build:.2f} s ({100 * build / total:.0f} %) and "
-          f"linear solve {solve_all - build:.2f} s; NumPy residuals (line search "
-          f"included) {residual:.2f} s ({100 * residual / total:.0f} %); LU for chord steps "
-          f"{chord:.2f} s")  # fmt: skip
-    out = io.StringIO()
-    pstats.Stats(pr, stream=out).sort_stats("tottime").print_stats(8)
-    lines = [ln for ln in out.getvalue().splitlines() if ln.strip()][-9:]
-    print("top functions by own time:")
-    print("\n".join(lines))
+    return {
+        "cells": n,
+        "total_s": float(st.total_tt),
+        "fipy_term_solve_s": cum("fipy/terms/term.py", "solve"),
+        "fipy_assembly_s": cum("fipy/terms/term.py", "_prepareLinearSystem"),
+        "residual_s": cum("continuum/transient.py", "residual"),
+        "chord_lu_s": cum("continuum/transient.py", "_factorise"),
+    }
 
 
-def convergence(cells: tuple[int, ...]) -> None:
-    print("== convergence to the closed-form steady profile (modified pressure)")
-    print("| cells | dz / d | L2 error (relative) | steps | Newton | FiPy solves | wall (s) "
-          "| cpu (s) |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|")
-    errs = []
-    for n in cells:
-        r, wall, cpu = _timed(solve_incline_transient, M, LAW, alpha_deg=ALPHA, h=H, n_cells=n)
-        errs.append(_l2(r))
-        print(f"| {n} | {H / n / M.d:.3f} | {errs[-1]:.3e} | {r.n_steps} | {r.n_newton} | "
-              f"{r.n_fipy_solves} | {wall:.2f} | {cpu:.2f} |")  # fmt: skip
-    dz = H / np.asarray(cells, dtype=float)
-    order = np.polyfit(np.log(dz), np.log(errs), 1)[0]
-    print(f"observed order (polyfit of log error vs log dz): {order:.3f}")
-
-
-def shear() -> None:
-    print("== plane shear start-up, 100 cells, D = 20 d, P_w = 100 Pa, V = 0.05 m/s")
+def measure(quick: bool = False) -> dict:
+    """Single runs (wall and process CPU time, s) of the transient solvers."""
+    cells = [20, 40] if quick else [50, 100, 200, 400, 800]
+    n_main = 40 if quick else 200
+    n_shear = 20 if quick else 100
+    repeat_solve = 3 if quick else 20
+    out: dict = {"main_cells": n_main, "alpha_deg": ALPHA, "h_over_d": H / M.d}
+    out["law"] = {"mu_d": LAW.mu_d, "dmu": LAW.dmu, "i_d": LAW.i_d}
+    runs = [_run(n, repeat_solve) for n in cells]
+    out["runs"] = runs
+    main = next(r for r in runs if r["cells"] == n_main)
+    z = (np.arange(n_main) + 0.5) * H / n_main
+    out["steady_solver_s"] = best(
+        lambda: solve_incline(ALPHA, H, LAW, M, z=z), 10, 3 if quick else 7
+    )
+    out["profile"] = None if quick else _profile(n_main)
+    ns = np.array(cells, dtype=float)
+    out["order"] = float(np.polyfit(np.log(H / ns), np.log([r["l2_error"] for r in runs]), 1)[0])
+    out["cpu_exponent"] = float(np.polyfit(np.log(ns), np.log([r["cpu_s"] for r in runs]), 1)[0])
+    out["solves_exponent"] = float(
+        np.polyfit(np.log(ns), np.log([r["fipy_solves"] for r in runs]), 1)[0]
+    )
+    out["main"] = main
+    shear = []
     for grav, law in ((False, JOP_GLASS_BEADS), (True, LAW)):
         r, wall, cpu = _timed(solve_shear_transient, M, law, gap=H, p_wall=100.0,
-                              v_wall=0.05, gravity=grav, n_cells=100)  # fmt: skip
-        print(f"gravity={grav}: {r.status}, wall {wall:.2f} s, cpu {cpu:.2f} s, "
-              f"{r.n_steps} steps, {r.n_fipy_solves} FiPy solves")  # fmt: skip
+                              v_wall=0.05, gravity=grav, n_cells=n_shear)  # fmt: skip
+        shear.append(
+            {
+                "gravity": grav,
+                "status": r.status,
+                "wall_s": wall,
+                "cpu_s": cpu,
+                "steps": int(r.n_steps),
+                "fipy_solves": int(r.n_fipy_solves),
+            }
+        )
+    out["shear_cells"] = n_shear
+    out["shear"] = shear
+    return out
+
+
+def render(r: dict) -> str:
+    m, n = r["main"], r["main_cells"]
+    law = r["law"]
+    steady = r["steady_solver_s"]
+    sh = {s["gravity"]: s for s in r["shear"]}
+    rows = [
+        [
+            f"incline start-up from rest to steady, {n} cells (seed's law, "
+            f"{r['alpha_deg']:g} deg, h = {r['h_over_d']:g} d)",
+            f"{sec(m['wall_s'])} wall, {sec(m['cpu_s'])} CPU; {m['steps']} steps, "
+            f"{m['newton']} Newton iterations, {m['fipy_solves']} FiPy solves ({m['status']})",
+            "< 10 s",
+            f"one FiPy assembly + solve {ms(m['one_fipy_solve_s'], 2)} (the run is "
+            f"{m['wall_s'] / m['one_fipy_solve_s']:.0f} of them); steady solver "
+            f"{ms(steady)} (ratio {m['wall_s'] / steady:.2g})",
+        ],
+        [
+            f"plane shear start-up, {r['shear_cells']} cells, without / with gravity",
+            f"{sec(sh[False]['wall_s'])} / {sec(sh[True]['wall_s'])} wall, "
+            f"{sec(sh[False]['cpu_s'])} / {sec(sh[True]['cpu_s'])} CPU; "
+            f"{sh[False]['steps']} / {sh[True]['steps']} steps "
+            f"({sh[False]['status']} / {sh[True]['status']})",
+            "",
+            "",
+        ],
+    ]
+    parts = [
+        f"Single runs; the law is eq. (6) with mu_d = {law['mu_d']}, dmu = {law['dmu']}, "
+        f"I_d = {law['i_d']}. CPU is the process time, the one-core cost on a shared machine.\n",
+        table(["what", "measured", "target (issue 4)", "baseline in the same run"], rows),
+        f"\nAt {n} cells the L2 error against the closed form is {m['l2_error']:.2e}, the final "
+        f"steady residual {m['steady_residual']:.1e} and the largest momentum imbalance "
+        f"{m['momentum_imbalance']:.1e} of the driving force.",
+    ]
+    p = r.get("profile")
+    if p:
+        tot = p["total_s"]
+        lin = p["fipy_term_solve_s"] - p["fipy_assembly_s"]
+        parts.append(
+            f"\ncProfile of the {p['cells']}-cell start-up ({sec(tot)} under the profiler): "
+            "FiPy's matrix assembly (`Term._prepareLinearSystem`) "
+            f"{100 * p['fipy_assembly_s'] / tot:.0f} %, "
+            f"the rest of FiPy's solve (linear solve) {100 * lin / tot:.0f} %, the NumPy "
+            f"residuals (line search included) {100 * p['residual_s'] / tot:.0f} %, the LU of "
+            f"the chord steps {100 * p['chord_lu_s'] / tot:.0f} %."
+        )
+    parts.append(
+        "\nConvergence to the closed-form steady profile (modified pressure) and cost growth "
+        "with the number of cells:\n"
+    )
+    rows = [
+        [
+            str(x["cells"]),
+            f"{x['dz_over_d']:.3f}",
+            f"{x['l2_error']:.3e}",
+            str(x["steps"]),
+            str(x["newton"]),
+            str(x["fipy_solves"]),
+            ms(x["one_fipy_solve_s"], 2),
+            f"{x['fipy_solves'] * x['one_fipy_solve_s'] / x['wall_s']:.2f}",
+            sec(x["wall_s"]),
+            sec(x["cpu_s"]),
+        ]
+        for x in r["runs"]
+    ]
+    parts.append(
+        table(
+            [
+                "cells",
+                "dz / d",
+                "L2 error (relative)",
+                "steps",
+                "Newton",
+                "FiPy solves",
+                "one FiPy solve",
+                "solves x one solve / wall",
+                "wall",
+                "CPU",
+            ],
+            rows,
+        )
+    )
+    runs = r["runs"]
+    cells = [x["cells"] for x in runs]
+    one = [x["one_fipy_solve_s"] for x in runs]
+    share = [x["fipy_solves"] * x["one_fipy_solve_s"] / x["wall_s"] for x in runs]
+    parts.append(
+        f"\nObserved order (polyfit of log error against log dz): {r['order']:.3f}. CPU time "
+        f"~ cells^{r['cpu_exponent']:.2f} over {cells[0]} to {cells[-1]} cells. One FiPy "
+        f"assembly + solve costs {ms(min(one), 2)} to {ms(max(one), 2)} from {cells[0]} to "
+        f"{cells[-1]} cells, and the FiPy solves times that cost make "
+        f"{min(share):.2f}–{max(share):.2f} of the wall time: the cost follows the number of "
+        f"FiPy solves (~ cells^{r['solves_exponent']:.2f}, more steps and Newton iterations "
+        "on finer grids) more than the size of each solve."
+    )
+    return "\n".join(parts) + "\n"
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="skip 400 cells and the profile")
-    args = ap.parse_args()
-    print("fipy solver: scipy LU (default); machine shared, timings are single runs")
-    startup()
-    if not args.quick:
-        profile()
-    convergence((50, 100, 200) if args.quick else (50, 100, 200, 400))
-    shear()
+    standalone(measure, render, TITLE)
 
 
 if __name__ == "__main__":
