@@ -28,6 +28,7 @@ import argparse
 import math
 import sys
 import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -294,6 +295,8 @@ class _Ticker:
             return
         while not self._stop.is_set():
             bar.refresh()  # tqdm takes its own lock
+            # tqdm erases a bar at close only if it knows it was drawn (leave=False)
+            bar.last_print_t = max(bar.last_print_t, time.time())
             self._stop.wait(interval)
 
     def close(self) -> None:
