@@ -1,84 +1,190 @@
-"""Benchmark: scenario 2 (erodible layer, fed at the top) on 2,000 cells until the slopes settle.
+"""Benchmark of the avalanche-front solver (continuum.fronts), issues 5 and 7.
 
-Target (issue 5): under 30 s on one core. Prints the wall and process (CPU) times, the cost per
-cell-step, and its ratio to a baseline measured in the same run: the bare
-hyperbolic operator (HLL + hydrostatic reconstruction, no sources) on the same
-grid. Run: python benchmarks/bench_fronts.py [--profile]
+* Scenario 2 (erodible layer fed at the top, e = f = 0) on 2,000 cells, L = 1000 d, to
+  t = 500 sqrt(d/g) (target: under 30 s on one core): wall and process (CPU) time,
+  steps, cost per cell-step and its ratio to a baseline measured in the same run, the
+  bare hyperbolic operator (HLL + hydrostatic reconstruction, no sources) on the same
+  grid, i.e. the number of hyperbolic evaluations a full step costs; mass error.
+* Cost growth with the number of cells: the same scenario on 500, 1,000 and 2,000
+  cells to a shorter t = 100 sqrt(d/g); CPU time, steps and the fitted exponents in
+  the number of cells (the time step follows the CFL condition, so steps grow with
+  the cells too).
+
+Run: python benchmarks/bench_fronts.py [--quick] [--json FILE]
 """
 
 from __future__ import annotations
 
-import argparse
-import cProfile
 import math
-import pstats
 import time
 
 import numpy as np
+from _report import sec, standalone, table
 
 from continuum.fronts.model import FrontModel, illustrative_rheology
 from continuum.fronts.scenarios import erodible_front
 from continuum.fronts.scheme import Grid, Solver
 
-CELLS, LENGTH, T_END = 2000, 1000.0, 500.0
+TITLE = "Avalanche fronts"
+
+LENGTH = 1000.0
 
 
-def baseline_rhs(model: FrontModel, n_calls: int = 400) -> float:
-    """Seconds per cell for one evaluation of the hyperbolic operator."""
-    grid = Grid(LENGTH, CELLS)
-    solver = Solver(model, grid)
+def baseline_rhs(model: FrontModel, cells: int, n_calls: int, repeat: int) -> float:
+    """Best CPU seconds per cell of one evaluation of the hyperbolic operator."""
+    solver = Solver(model, Grid(LENGTH, cells))
     rng = np.random.default_rng(0)
-    h = rng.uniform(0.0, 5.0, CELLS)
-    q = h * rng.uniform(0.0, 2.0, CELLS)
-    b = np.full(CELLS, 5.0)
-    t0 = time.perf_counter()
-    for _ in range(n_calls):
-        solver.rhs(h, q, b)
-    return (time.perf_counter() - t0) / (n_calls * CELLS)
+    h = rng.uniform(0.0, 5.0, cells)
+    q = h * rng.uniform(0.0, 2.0, cells)
+    b = np.full(cells, 5.0)
+    solver.rhs(h, q, b)  # first call: caches
+    t_best = math.inf
+    for _ in range(repeat):
+        c0 = time.process_time()
+        for _ in range(n_calls):
+            solver.rhs(h, q, b)
+        t_best = min(t_best, time.process_time() - c0)
+    return t_best / (n_calls * cells)
+
+
+def _finite(x: float) -> float | None:
+    """A float, or None (JSON null) where the measurement has none."""
+    return float(x) if math.isfinite(x) else None
+
+
+def _front(rh, alpha: float, cells: int, t_end: float, n_snapshots: int) -> dict:
+    w0, c0 = time.perf_counter(), time.process_time()
+    res = erodible_front(
+        rh, alpha_deg=alpha, cells=cells, length=LENGTH, t_end=t_end, n_snapshots=n_snapshots
+    )
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    run, m = res.run, res.measurement
+    return {
+        "cells": cells,
+        "t_end": t_end,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "steps": int(run.steps),
+        "mass_error": float(run.mass_error),
+        "status": int(run.status),
+        "message": run.message,
+        "front_slope_deg": _finite(m.front_slope_deg),
+        "interface_slope_deg": _finite(m.interface_slope_deg),
+        "slope_drift_deg": [_finite(x) for x in m.slope_drift_deg],
+        "measurement": m.message,
+    }
+
+
+def measure(quick: bool = False) -> dict:
+    """Times in seconds; the main run and the growth series are single runs."""
+    cells, t_end = (300, 50.0) if quick else (2000, 500.0)
+    growth_cells, t_growth = ([100, 200, 300], 20.0) if quick else ([500, 1000, 2000], 100.0)
+    rh = illustrative_rheology(0.0, 0.0)
+    alpha = math.degrees(math.atan(0.5 * (rh.law.mu_min + min(rh.mu_inf, rh.mu_s))))
+    model = FrontModel(rh, alpha)
+    out: dict = {
+        "alpha_deg": alpha,
+        "length": LENGTH,
+        "atan_mu_inf_deg": math.degrees(math.atan(rh.mu_inf)),
+        "atan_mu_d_deg": math.degrees(math.atan(rh.law.mu_min)),
+    }
+    out["baseline_rhs_cpu_s_per_cell"] = baseline_rhs(
+        model, cells, 40 if quick else 400, 3 if quick else 5
+    )
+    out["main"] = _front(rh, alpha, cells, t_end, 51)
+    growth = []
+    for n in growth_cells:
+        f = _front(rh, alpha, n, t_growth, 11)
+        f["baseline_rhs_cpu_s_per_cell"] = baseline_rhs(model, n, 40 if quick else 200, 3)
+        growth.append(f)
+    out["growth"] = growth
+    ns = np.log(growth_cells)
+    out["cpu_exponent"] = float(np.polyfit(ns, np.log([g["cpu_s"] for g in growth]), 1)[0])
+    out["steps_exponent"] = float(np.polyfit(ns, np.log([g["steps"] for g in growth]), 1)[0])
+    # CPU per step = fixed + per_cell x cells: the fixed part is the per-step overhead
+    per_cell, fixed = np.polyfit(growth_cells, [g["cpu_s"] / g["steps"] for g in growth], 1)
+    out["step_fit"] = {"fixed_s": float(fixed), "per_cell_s": float(per_cell)}
+    return out
+
+
+def _deg(x: float | None) -> str:
+    return "not measured" if x is None else f"{x:.2f} deg"
+
+
+def _per(x: dict) -> float:
+    """CPU seconds per cell-step."""
+    return x["cpu_s"] / (x["steps"] * x["cells"])
+
+
+def render(r: dict) -> str:
+    m = r["main"]
+    base = r["baseline_rhs_cpu_s_per_cell"]
+    per = _per(m)
+    rows = [
+        [
+            f"scenario 2 (erodible layer, fed), {m['cells']:,} cells, L = {r['length']:g} d, "
+            f"t = {m['t_end']:g} sqrt(d/g), alpha = {r['alpha_deg']:.2f} deg",
+            f"**{sec(m['cpu_s'])} CPU**, {sec(m['wall_s'])} wall; {m['steps']:,} steps",
+            "< 30 s on one core",
+            "",
+        ],
+        [
+            "cost per cell-step (CPU)",
+            f"{per * 1e6:.3f} µs",
+            "",
+            f"bare hyperbolic operator {base * 1e6:.3f} µs per cell: a step costs "
+            f"{per / base:.1f} evaluations",
+        ],
+        ["mass error (max over steps, relative)", f"{m['mass_error']:.1e}", "", ""],
+    ]
+    parts = [
+        "Single runs. CPU is the process time, the one-core cost on a shared machine.\n",
+        table(["what", "measured", "target (issue 5)", "baseline in the same run"], rows),
+        f"\nFront slope {_deg(m['front_slope_deg'])} (atan mu_inf = "
+        f"{r['atan_mu_inf_deg']:.2f} deg), interface slope {_deg(m['interface_slope_deg'])} "
+        f"(atan mu_d = {r['atan_mu_d_deg']:.2f} deg); drifts over the last quarter "
+        f"{_deg(m['slope_drift_deg'][0])} / {_deg(m['slope_drift_deg'][1])}. Details in "
+        "[docs/fronts.md](docs/fronts.md).\n",
+    ]
+    g, sf = r["growth"], r["step_fit"]
+    parts.append(
+        f"Cost growth with the number of cells (same scenario, to t = {g[0]['t_end']:g} "
+        "sqrt(d/g)):\n"
+    )
+    parts.append(
+        table(
+            ["cells", "steps", "CPU", "wall", "per cell-step (CPU)", "evaluations per step"],
+            [
+                [
+                    f"{x['cells']:,}",
+                    f"{x['steps']:,}",
+                    sec(x["cpu_s"]),
+                    sec(x["wall_s"]),
+                    f"{_per(x) * 1e6:.3f} µs",
+                    f"{_per(x) / x['baseline_rhs_cpu_s_per_cell']:.1f}",
+                ]
+                for x in g
+            ],
+        )
+    )
+    parts.append(
+        f"\nCPU time ~ cells^{r['cpu_exponent']:.2f}; steps ~ cells^{r['steps_exponent']:.2f} "
+        "(the time step follows the CFL condition), so the cell-steps grow as "
+        f"cells^{1 + r['steps_exponent']:.2f}. The CPU time per step fits "
+        f"{sf['fixed_s'] * 1e3:.3f} ms + {sf['per_cell_s'] * 1e6:.3f} µs x cells: "
+        + (
+            f"below {sf['fixed_s'] / sf['per_cell_s']:,.0f} cells the part of a step's cost "
+            "that does not depend on the grid dominates, so the cost grows more slowly than "
+            "the cell-steps.\n"
+            if sf["per_cell_s"] > 0 and sf["fixed_s"] > 0
+            else "no clear split into a fixed and a per-cell cost.\n"
+        )
+    )
+    return "\n".join(parts)
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--profile", action="store_true", help="print the 12 costliest calls")
-    args = parser.parse_args()
-    rh = illustrative_rheology(0.0, 0.0)
-    alpha = math.degrees(math.atan(0.5 * (rh.law.mu_min + min(rh.mu_inf, rh.mu_s))))
-    base = baseline_rhs(FrontModel(rh, alpha))
-    prof = cProfile.Profile() if args.profile else None
-    t0, c0 = time.perf_counter(), time.process_time()
-    if prof:
-        prof.enable()
-    res = erodible_front(
-        rh, alpha_deg=alpha, cells=CELLS, length=LENGTH, t_end=T_END, n_snapshots=51
-    )
-    if prof:
-        prof.disable()
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    m, run = res.measurement, res.run
-    per_cell_step = wall / (run.steps * CELLS)
-    print(
-        f"scenario 2, {CELLS} cells, L = {LENGTH:g} d, t_end = {T_END:g}, alpha = {alpha:.2f} deg"
-    )
-    print(f"  wall time        {wall:8.2f} s   (target < 30 s)   steps {run.steps}")
-    print(
-        f"  cpu time         {cpu:8.2f} s   (process time: the one-core cost on a shared machine)"
-    )
-    print(f"  per cell-step    {1e6 * per_cell_step:8.3f} us (wall)")
-    print(f"  baseline rhs     {1e6 * base:8.3f} us per cell (one hyperbolic evaluation)")
-    print(f"  ratio            {per_cell_step / base:8.2f}  (full step / one rhs evaluation)")
-    print(f"  mass error       {run.mass_error:.2e}")
-    print(
-        f"  front slope      {m.front_slope_deg:.2f} deg (atan mu_inf = "
-        f"{math.degrees(math.atan(rh.mu_inf)):.2f}); drift over last quarter "
-        f"{m.slope_drift_deg[0]:.2f} deg"
-    )
-    print(
-        f"  interface slope  {m.interface_slope_deg:.2f} deg (atan mu_d = "
-        f"{math.degrees(math.atan(rh.law.mu_min)):.2f}); drift {m.slope_drift_deg[1]:.2f} deg"
-    )
-    print(f"  measurement      {m.message}")
-    if prof:
-        pstats.Stats(prof).sort_stats("tottime").print_stats(12)
+    standalone(measure, render, TITLE)
 
 
 if __name__ == "__main__":
