@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from continuum import case_runner as cr
-from continuum.cli_options import StepProgress
+from continuum.cli_options import StepProgress, json_safe
 
 _EXAMPLES = """\
 Examples:
@@ -141,7 +141,8 @@ def _show(args: argparse.Namespace) -> int:
         for k, p in case.parameters.items()
     ]
     if args.json:
-        print(json.dumps({"case": case.name, "summary": case.summary, "parameters": rows}))
+        out = {"case": case.name, "summary": case.summary, "parameters": rows}
+        print(json.dumps(json_safe(out)))
         return 0
     if args.quiet:
         return 0

@@ -13,6 +13,7 @@ import json
 import math
 from pathlib import Path
 
+from continuum.cli_options import json_safe
 from continuum.fitting import LAWS, FitResult, fit_law
 from continuum.io_data import load_friction_data
 
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
         out["data"] = data.source
         if args.plot:
             out["plot"] = str(args.plot)
-        print(json.dumps(out, allow_nan=False))
+        print(json.dumps(json_safe(out), allow_nan=False))
     elif not args.quiet:
         print(_text(fit, data.source))
     # A converged fit with a degenerate parameter is reported, not an error.
