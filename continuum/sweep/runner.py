@@ -236,6 +236,7 @@ def run_sweep(
             unit="pt",
             desc=spec.computation,
             dynamic_ncols=True,
+            leave=False,  # erased when done, like every granflow bar; a summary follows
         )
         computed = 0
 
