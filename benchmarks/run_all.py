@@ -37,6 +37,7 @@ BENCHMARKS: dict[str, str] = {
     "continuum_steady": "bench_continuum_steady",
     "continuum_transient": "bench_continuum_transient",
     "fronts": "bench_fronts",
+    "cases": "bench_cases",
 }
 
 INTRO = """\
