@@ -1,15 +1,20 @@
 """How long each teaching case takes, at full resolution and with ``--fast`` (issue 6).
 
-Every case under ``cases/`` is run in this process through the case runner
-(``continuum.case_runner.run_case``, what ``granflow case run NAME [--fast]`` calls) into
-a scratch folder, and the wall and CPU times recorded in its ``run.json`` are reported
-with its status. The baseline is the same case at ``[fast]`` resolution, measured in the
-same run. Run: python benchmarks/bench_cases.py [--quick]
+Every case under ``cases/`` is run as ``granflow case run NAME [--fast] --out DIR`` in a
+fresh process, as a user would, into a scratch folder. The time the user waits, and the
+wall and CPU times recorded in its ``run.json``, are reported with its status. The
+baseline is the same case at ``[fast]`` resolution, measured in the same run.
+
+Run: python benchmarks/bench_cases.py [--quick]
 """
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 import tempfile
+import time
 from pathlib import Path
 
 from _report import standalone, table
@@ -18,6 +23,7 @@ from continuum import case_runner as cr
 
 TITLE = "Teaching cases"
 QUICK_CASES = ("phase_diagram", "rheology_fit")
+GRANFLOW = [sys.executable, "-c", "import sys; from continuum.cli import main; sys.exit(main())"]
 
 
 def measure(quick: bool = False) -> dict:
@@ -27,17 +33,38 @@ def measure(quick: bool = False) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         for case in cases:
             row = {}
-            for mode in ("fast",) if quick else ("fast", "full"):
-                fast = mode == "fast"
-                run = cr.run_case(
-                    case, case.defaults(fast), Path(tmp) / f"{case.name}-{mode}", fast=fast
+            # full first: a cold file cache, if any, then costs the larger run
+            for mode in ("fast",) if quick else ("full", "fast"):
+                outdir = Path(tmp) / f"{case.name}-{mode}"
+                cmd = [*GRANFLOW, "case", "run", case.name, "--out", str(outdir), "--quiet"]
+                t0 = time.perf_counter()
+                proc = subprocess.run(
+                    cmd + (["--fast"] if mode == "fast" else []),
+                    capture_output=True,
+                    text=True,
+                    timeout=3600,
                 )
+                waited = time.perf_counter() - t0
+                run_json = outdir / "run.json"
+                if not run_json.exists():  # refused before running: report, do not crash
+                    last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+                    rec = {
+                        "wall_time_s": waited,
+                        "cpu_time_s": 0.0,
+                        "files": [],
+                        "status": f"exit {proc.returncode}",
+                        "message": last,
+                    }
+                else:
+                    rec = json.loads(run_json.read_text())
                 row[mode] = {
-                    "wall_s": run.record["wall_time_s"],
-                    "cpu_s": run.record["cpu_time_s"],
-                    "status": run.status,
-                    "message": run.message,
-                    "figures": len(run.figures),
+                    "command_s": waited,
+                    "exit_status": proc.returncode,
+                    "wall_s": rec["wall_time_s"],
+                    "cpu_s": rec["cpu_time_s"],
+                    "status": rec["status"],
+                    "message": rec["message"],
+                    "figures": sum(Path(f).suffix == ".png" for f in rec["files"]),
                 }
             out["cases"][case.name] = {"summary": case.summary, **row}
     return out
@@ -46,7 +73,7 @@ def measure(quick: bool = False) -> dict:
 def _cell(r: dict | None) -> str:
     if r is None:
         return "not run"
-    text = f"{r['wall_s']:.1f} s (CPU {r['cpu_s']:.1f} s)"
+    text = f"{r['wall_s']:.1f} s (CPU {r['cpu_s']:.1f} s; command {r['command_s']:.1f} s)"
     return text if r["status"] == "ok" else f"{text}, **{r['status']}**: {r['message']}"
 
 
@@ -63,10 +90,10 @@ def render(r: dict) -> str:
     )
     runs = sum(1 for c in r["cases"].values() for k in c if k != "summary")
     return (
-        "Each case run once through `continuum.case_runner.run_case` (what `granflow case run "
-        "NAME [--fast]` calls), in one process, so the interpreter start-up and imports "
-        "(about 1 s from the command line) are not included, and the wall time is the one "
-        "recorded in the case's `run.json`, figures included. CPU is this process's time: "
+        "Each case run once as `granflow case run NAME [--fast]`, in a fresh process, full "
+        "resolution first. The first figure is the wall time recorded in the case's "
+        "`run.json` (the computation and its figures); *command* is the time the user "
+        "waits, interpreter start-up and imports included. CPU is the main process's time: "
         "`transitions_fig3` computes on one process per core, whose CPU is not counted. "
         "The baseline is the same case at `[fast]` resolution.\n\n"
         + table(["case", "full", "`--fast`", "full / fast"], rows)

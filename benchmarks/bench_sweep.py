@@ -303,17 +303,19 @@ def render(r: dict) -> str:
         f"The runner kept its workers busy {_span([f['busy'] for f in runs])} of the run."
     ]
     if fair:
-        cpu_more = [two[p]["sum_point_cpu_s"] / one[p]["sum_point_cpu_s"] - 1.0 for p in fair]
+        cpu_ratio = [two[p]["sum_point_cpu_s"] / one[p]["sum_point_cpu_s"] for p in fair]
         prose.append(
             f"In {'pair' if len(fair) == 1 else 'pairs'} "
             f"{', '.join(str(p + 1) for p in fair)} the machine gave the 2 workers "
             f"{_span([two[p]['cores_window'] for p in fair])} cores while the points ran (1 "
             f"worker {_span([one[p]['cores_window'] for p in fair])}), and 2 workers did the "
             f"work {_span([thr[p] for p in fair])} times as fast (whole run "
-            f"{_span([whole[p] for p in fair])}). The rest of the gap to 2: the 2 workers "
-            f"spent {_span([100 * x for x in cpu_more], '.0f')} % more CPU time on the same "
-            "points, so each core did a little less per second (likely causes, not measured "
-            "here: the second worker's own kernel load, shared caches and memory bandwidth)."
+            f"{_span([whole[p] for p in fair])}). The throughput ratio is the ratio of cores "
+            "divided by the ratio of the points' CPU times, which was "
+            f"{_span(cpu_ratio)} (2 workers over 1, the same points): above 1, each core did "
+            "a little less per second with both busy (likely causes, not measured here: "
+            "shared caches and memory bandwidth); below 1, the 1-worker run was the slower "
+            "one, which is machine noise, and the ratio can exceed 2."
         )
     if short:
         prose.append(
