@@ -690,6 +690,38 @@ def _next_dt(dt: float, iterations: int, du: float, u_ref: float, opts: Transien
 # ----------------------------------------------------------------------------- incline
 
 
+def _advance(
+    col: _Column,
+    dt: float,
+    force_scale: float,
+    last_rate: FloatArray | None,
+    opts: TransientOptions,
+) -> tuple[bool, int, float, int, FloatArray]:
+    """One implicit (backward Euler) step of ``col`` from its current profile.
+
+    The Newton guess extrapolates the last accepted step linearly (``last_rate``, m/s^2).
+    On failure the profile is restored. Returns (ok, Newton iterations, residual, FiPy
+    assemblies, the profile before the step).
+    """
+    u_prev = col.x.copy()
+    col.x_old = u_prev
+    guess = None if last_rate is None else u_prev + dt * last_rate
+    ok, nit, nres, nasm = col.step(dt, force_scale, opts.newton_rtol, opts.max_newton, guess=guess)
+    if not ok:
+        col.x = u_prev
+    return ok, nit, nres, nasm, u_prev
+
+
+def _step_balance(
+    u_prev: FloatArray, u_new: FloatArray, dt: float, rho: float, dz: float, force_scale: float
+) -> tuple[FloatArray, float, float, float]:
+    """Rate (m/s^2), largest change du (m/s), column momentum change rho sum(du) dz / dt
+    (Pa) and the steady residual rho max|du| / dt / force_scale of an accepted step."""
+    delta = u_new - u_prev
+    du = float(np.max(np.abs(delta)))
+    return delta / dt, du, rho * float(np.sum(delta)) * dz / dt, rho * du / dt / force_scale
+
+
 def _alpha_function(alpha_deg: float | Callable[[float], float]) -> Callable[[float], float]:
     if callable(alpha_deg):
         func = alpha_deg
@@ -882,31 +914,21 @@ def solve_incline_transient(
                 dt = opts.dt_initial * t0
                 dt_cap = min(dt, t_stop - t)
 
-            u_prev = col.x.copy()
-            col.x_old = u_prev
             a_deg, top = forcing(t + dt_cap)
             force_scale = rho * g * math.sin(math.radians(a_deg))
-            # predictor: linear extrapolation of the last accepted step
-            guess = None
-            if last_rate is not None:
-                guess = u_prev + dt_cap * last_rate
-            ok, nit, nres, nasm = col.step(
-                dt_cap, force_scale, opts.newton_rtol, opts.max_newton, guess=guess
-            )
+            ok, nit, nres, nasm, u_prev = _advance(col, dt_cap, force_scale, last_rate, opts)
             n_newton += nit
             n_fipy += nasm
             if not ok:
-                col.x = u_prev
                 dt = dt_cap * 0.25
                 if dt < 1e-9 * t0:
                     return finish("failed", f"at t={t:.6g} s, Newton residual {nres:.3g}")
                 continue
             t += dt_cap
             u_new = col.x.copy()
-            last_rate = (u_new - u_prev) / dt_cap
-            du = float(np.max(np.abs(u_new - u_prev)))
-            mom = rho * float(np.sum(u_new - u_prev)) * col.dz / dt_cap
-            sres = rho * float(np.max(np.abs(u_new - u_prev))) / dt_cap / force_scale
+            last_rate, du, mom, sres = _step_balance(
+                u_prev, u_new, dt_cap, rho, col.dz, force_scale
+            )
             basal = col.basal_stress(u_new)
             drive = rho * g * h * math.sin(math.radians(a_deg)) + top
             rec.rows.append((t, dt_cap, a_deg, True, nit, nres, sres, float(u_new[-1]),
@@ -1082,26 +1104,19 @@ def solve_shear_transient(
             dt_cap = min(dt, t_stop - t)
             if opts.dt_max is not None:
                 dt_cap = min(dt_cap, opts.dt_max)
-            u_prev = col.x.copy()
-            col.x_old = u_prev
-            guess = None if last_rate is None else u_prev + dt_cap * last_rate
-            ok, nit, nres, nasm = col.step(
-                dt_cap, force_scale, opts.newton_rtol, opts.max_newton, guess=guess
-            )
+            ok, nit, nres, nasm, u_prev = _advance(col, dt_cap, force_scale, last_rate, opts)
             n_newton += nit
             n_fipy += nasm
             if not ok:
-                col.x = u_prev
                 dt = dt_cap * 0.25
                 if dt < 1e-9 * t0:
                     return finish("failed", f"at t={t:.6g} s, Newton residual {nres:.3g}")
                 continue
             t += dt_cap
             u_new = col.x.copy()
-            last_rate = (u_new - u_prev) / dt_cap
-            du = float(np.max(np.abs(u_new - u_prev)))
-            mom = material.rho * float(np.sum(u_new - u_prev)) * col.dz / dt_cap
-            sres = material.rho * du / dt_cap / force_scale
+            last_rate, du, mom, sres = _step_balance(
+                u_prev, u_new, dt_cap, material.rho, col.dz, force_scale
+            )
             basal = col.basal_stress(u_new)
             drive = col.top_stress(u_new)
             state = state_of(u_new)
