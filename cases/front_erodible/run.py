@@ -6,8 +6,8 @@ atan(mu_inf) at the front and an interface at atan(mu_d); this depth-averaged mo
 (docs/fronts.md, continuum.fronts.scenarios.erodible_front) selects neither: entraining
 grains at rest adds a drag at the tip that steepens the front beyond atan(mu_inf), and
 the interface lies between atan(mu_d) and the pile slope. A second run with weak
-entrainment recovers atan(mu_inf) at the front. About 4 s with --fast, 30 s at full
-resolution.
+entrainment recovers atan(mu_inf) at the front. About 18 s at full resolution, 3 s
+with --fast (measured: BENCHMARKS.md, "Teaching cases").
 
 Run: granflow case run front_erodible [--fast] [--set erosion_speed=0.3]
 """

@@ -5,8 +5,8 @@ dry plane. With the basal friction of this project's rheology (capped at mu_inf 
 grains are ejected, docs/fronts.md) the front settles into a wave of constant speed c and
 shape, computed independently by ODE integration (continuum.fronts.travelling_wave). The
 case runs continuum.fronts.scenarios.rigid_front on several grids and compares the front
-speed, the shape and the front slope with the wave. About 3 s with --fast, 25 s at full
-resolution.
+speed, the shape and the front slope with the wave. About 13 s at full resolution, 4 s
+with --fast (measured: BENCHMARKS.md, "Teaching cases").
 
 Run: granflow case run front_rigid [--fast] [--set alpha_deg=18]
 """

@@ -5,8 +5,8 @@ mu_d(h) = kappa mu_s(h). The case draws h_start(alpha) and h_stop(alpha)
 (continuum.incline.threshold_curves), the flow rule Fr against h / h_stop(alpha)
 (continuum.incline.flow_rule, Pouliquen 1999) for the Jop law, and a FiPy run
 (continuum.transient.solve_incline_transient with a SlopeRamp) in which the slope rises
-slowly and falls again, tracing the hysteresis loop. About 3 s with --fast, 10 s at full
-resolution.
+slowly and falls again, tracing the hysteresis loop. About 6 s at full resolution, 2 s
+with --fast (measured: BENCHMARKS.md, "Teaching cases").
 
 Run: granflow case run hysteresis_hstop [--fast] [--set kappa=0.8]
 """

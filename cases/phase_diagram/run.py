@@ -3,8 +3,9 @@
 Shows the solid (1), unstable-top (2), liquid (3) and flying (4) steady states in the
 (v, mu) and (Phi, mu) planes, the transitions mu_s, mu_d, mu_inf, the fitted eq. (3) and
 the printed eq. (4), and three trajectories (fig. 1b). Every steady state is a fixed point
-of the collision-to-collision return map (core_grain.orbits). About 3 s at full
-resolution (100 values of mu), most of it drawing the figures; a little less with --fast.
+of the collision-to-collision return map (core_grain.orbits). About 1.5 s at full
+resolution (100 values of mu), most of it drawing the figures, and as long with --fast
+(measured: BENCHMARKS.md, "Teaching cases").
 
 Run: granflow case run phase_diagram [--fast] [--set e=0.2]
 """

@@ -5,7 +5,8 @@ Without gravity the pressure, hence I, is uniform and the profile is linear. Wit
 gravity across the gap the pressure grows away from the moving wall, mu = tau / P falls,
 and below the height where mu reaches the law's threshold the grains are at rest: the
 flow localises in a band whose thickness grows with P_w / (rho g d). Steady solutions of
-continuum.shear.solve_shear and band_thickness_curve; 1 s with --fast, 3 s at full resolution.
+continuum.shear.solve_shear and band_thickness_curve. About 1.5 s at full
+resolution and 1.2 s with --fast (measured: BENCHMARKS.md, "Teaching cases").
 
 Run: granflow case run plane_shear [--fast] [--set v_wall=0.5]
 """

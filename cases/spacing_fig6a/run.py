@@ -4,8 +4,9 @@ The seed argues that mu_s sets the energy gap a grain must jump, so that mu_d sh
 proportional to mu_s (Andreotti 2007, EPL 79, 34001, "Non-local effects", fig. 6a). Here
 the single-grain model is asked directly: the spacing lam of the line grains changes the
 depth of the hollows, mu_s = tan(asin(lam / 2)), and mu_d is the lower end of the liquid
-branch. The ratio kappa = mu_d / mu_s is what the continuum thickness laws use. A few
-seconds at e = f = 0; about a minute with the (e2, f2) comparison sweep.
+branch. The ratio kappa = mu_d / mu_s is what the continuum thickness laws use. About 5 s
+at full resolution, the (e2, f2) comparison sweep included, and 1 s with --fast
+(measured: BENCHMARKS.md, "Teaching cases").
 
 Run: granflow case run spacing_fig6a [--fast] [--set compare=false]
 """
