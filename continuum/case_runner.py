@@ -66,7 +66,7 @@ class Parameter:
     kind : {"float", "int", "bool", "str", "float_list"}
         TOML type expected (an integer is accepted for a float, never a boolean).
     unit : str
-        Unit, e.g. "1" (dimensionless), "d", "sqrt(P d / m)".
+        Unit, e.g. "1" (dimensionless), "d", "d sqrt(P d / m)".
     help : str
         One-line meaning.
     lo, hi : float or None

@@ -290,7 +290,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     fr.add_argument(
         "--pushes",
         default="0.3,0.6,1.0,1.5,2.0",
-        help="initial push speeds out of the hollow (sqrt(P d/m))",
+        help="initial push speeds out of the hollow (d sqrt(P d/m))",
     )
     fr.add_argument("--t-end", type=float, default=30.0, help="run duration (default 30)")
     fr.add_argument("--dt", type=float, default=0.05, help="sampling of v(t) (default 0.05)")

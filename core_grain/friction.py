@@ -28,7 +28,7 @@ with v between grid times interpolated linearly (v(t) is continuous). ``"gradien
 gives the pointwise derivative (``numpy.gradient``) for comparison.
 
 Units: the seed's rescaled units (lengths in d, time in sqrt(m / (P d)), velocity in
-sqrt(P d / m)); mu and mu_I are dimensionless.
+d sqrt(P d / m)); mu and mu_I are dimensionless.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ from core_grain.transitions import Transitions, transitions
 
 #: Shear stresses of the transients of the seed's fig. 4a.
 SEED_MUS: tuple[float, ...] = (0.15, 0.30, 0.45)
-#: Initial pushes (speed out of the hollow, tangent to the next grain, sqrt(P d / m)).
+#: Initial pushes (speed out of the hollow, tangent to the next grain, d sqrt(P d / m)).
 DEFAULT_PUSHES: tuple[float, ...] = (0.3, 0.6, 1.0, 1.5, 2.0)
 
 
@@ -63,7 +63,7 @@ class SteadyCurve:
     mu : ndarray
         Shear stresses of the steady liquid states, increasing (dimensionless).
     v : ndarray
-        Their mean velocities (sqrt(P d / m)), increasing.
+        Their mean velocities (d sqrt(P d / m)), increasing.
     v_err : ndarray
         Standard error of v (0 on a periodic orbit, batch means otherwise).
     kind : tuple of str
@@ -91,7 +91,7 @@ class SteadyCurve:
 
     @property
     def v_range(self) -> tuple[float, float]:
-        """(min v, max v) of the computed steady states (sqrt(P d / m))."""
+        """(min v, max v) of the computed steady states (d sqrt(P d / m))."""
         return float(self.v[0]), float(self.v[-1])
 
     def in_range(self, v) -> np.ndarray:
@@ -240,7 +240,7 @@ class Transient:
     mu : float
         Shear stress of the run.
     push : float
-        Initial speed out of the hollow (sqrt(P d / m)); NaN for a user start.
+        Initial speed out of the hollow (d sqrt(P d / m)); NaN for a user start.
     start : tuple of float
         (x0, y0, vx0, vy0, omega0).
     t, v, dvdt, mu_i : ndarray
@@ -287,7 +287,7 @@ def transient(
         1, pushed with speed ``push`` tangentially to grain 1
         (:func:`core_grain.orbits.push_state`).
     push : float
-        Push speed, sqrt(P d / m), > 0 (used without ``start``).
+        Push speed, d sqrt(P d / m), > 0 (used without ``start``).
     t_end : float
         Duration, sqrt(m / (P d)), in (0, 1e5].
     dt : float
@@ -394,7 +394,7 @@ class Collapse:
     quantile : float
         The deviation of a bin is this quantile of |deviation| over its points.
     edges : ndarray
-        Bin edges in v (sqrt(P d / m)).
+        Bin edges in v (d sqrt(P d / m)).
     deviation : ndarray
         Per bin: the ``quantile`` of |deviation| (NaN for an empty bin).
     bias : ndarray

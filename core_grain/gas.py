@@ -13,7 +13,7 @@ Protocol (all in the seed's rescaled units):
 
 * **Initial conditions** (:func:`gas_starts`): the grain in flight above the line,
   x0 uniform over one spacing, y0 uniform in [1.2, 1.7] d (above every line grain),
-  speed uniform in ``v0`` (default [3, 6] sqrt(P d / m), i.e. v >> I_inf ~ 1) at an
+  speed uniform in ``v0`` (default [3, 6] d sqrt(P d / m), i.e. v >> I_inf ~ 1) at an
   angle uniform in [-0.3, 0.3] rad from the downhill direction, no spin. Drawn with
   ``numpy.random.default_rng`` from a seed; a sweep gives every mu its own
   ``SeedSequence`` child, so a run is reproducible from (seed, mus, ensemble).
@@ -63,7 +63,7 @@ def gas_starts(
 class GasRun:
     """One run: mean acceleration over [t_a, t_b] and whether it stayed gaseous."""
 
-    accel: float  # (v_b - v_a) / (t_b - t_a), P d^2 / m units (sqrt(P d/m) per time)
+    accel: float  # (v_b - v_a) / (t_b - t_a), P d^2 / m units (d sqrt(P d/m) per time)
     v_a: float
     v_b: float
     t_a: float

@@ -205,7 +205,7 @@ def simulate(
         Initial centre position (d). Default: at rest in the hollow between grains
         0 and 1. The grain may touch line grains but not overlap them.
     vx0, vy0, omega0 : float
-        Initial velocity (sqrt(P d / m)) and spin.
+        Initial velocity (d sqrt(P d / m)) and spin.
     t_end : float
         Final time (sqrt(m / (P d))), > 0.
     rtol : float

@@ -120,7 +120,7 @@ class PeriodicOrbit:
 
     branch: int
     mu: float
-    v: float  # mean velocity lam / period (sqrt(P d / m)); 0 for equilibria
+    v: float  # mean velocity lam / period (d sqrt(P d / m)); 0 for equilibria
     phi: float  # packing fraction pi / (6 lam <y>)
     stable: bool
     multiplier: float  # largest |Floquet multiplier| (equilibria: time-1 map, see docs)

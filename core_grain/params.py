@@ -1,7 +1,7 @@
 r"""Parameters of the single grain on a bumpy line (Andreotti 2007, EPL 79, 34001).
 
 Symbols, in the rescaled units of the seed (lengths in grain diameters d, masses
-in m, forces in P d^2; time unit sqrt(m / (P d)), velocity unit sqrt(P d / m)):
+in m, forces in P d^2; time unit sqrt(m / (P d)), velocity unit d sqrt(P d / m)):
 
 ========  =========  ==========================================================
 name      symbol     meaning

@@ -32,7 +32,7 @@ from core_grain.transitions import Transitions, eq3_velocity
 
 BRANCH_COLORS = {1: "tab:blue", 2: "tab:purple", 3: "tab:green", 4: "tab:red"}
 _SAVE_FORMATS = (".png", ".svg", ".pdf")
-_V_LABEL = r"mean velocity $v$  [$\sqrt{Pd/m}$]"
+_V_LABEL = r"mean velocity $v$  [$d\sqrt{Pd/m}$]"
 _MU_LABEL = r"shear stress ratio $\mu = \tau/P$"
 _PHI_LABEL = r"packing fraction $\Phi$"
 
@@ -352,7 +352,7 @@ def plot_transitions(
         )
         for ax, name in ((ax_b, r"$\mu_d$, $\mu_\infty$"), (ax_c, r"$I_d$, $I_\infty$")):
             ax.set_xlabel(r"restitution $e$")
-            ax.set_ylabel(name + (r"  [$\sqrt{Pd/m}$]" if ax is ax_c else ""))
+            ax.set_ylabel(name + (r"  [$d\sqrt{Pd/m}$]" if ax is ax_c else ""))
             ax.set_xlim(-0.03, max(1.0, float(np.max(e)) + 0.03))
             _mark_triple_point(ax, triple_point)
         ax_b.set_ylim(bottom=-0.02)

@@ -66,7 +66,7 @@ def plot_friction(
     vmax = 2.0 * max(curve.v[-1], 1.0)
     ax.set_xlim(0.0, vmax)
     ax.set_ylim(-0.05, 0.8)
-    ax.set_xlabel(r"coarse-grained velocity $v$  [$\sqrt{Pd/m}$]")
+    ax.set_xlabel(r"coarse-grained velocity $v$  [$d\sqrt{Pd/m}$]")
     ax.set_ylabel(r"effective friction $\mu_I = \mu - \dot v$")
     ax.set_title(f"Effective friction (e = {curve.e:g}, f = {curve.f:g}); seed fig. 4a")
     ax.legend(fontsize=7, loc="upper left")

@@ -34,7 +34,7 @@ PARAMETERS = {
     "lam": Parameter("float", "d", "spacing of the line grains", 1.0, 2.0, hi_open=True),
     "n_mu": Parameter("int", "1", "steady liquid states on the branch", 4, 2000),
     "mus": Parameter("float_list", "1", "shear stresses of the transients", 0.0, 10.0),
-    "pushes": Parameter("float_list", "sqrt(P d/m)", "initial push speeds", 0.01, 20.0),
+    "pushes": Parameter("float_list", "d sqrt(P d/m)", "initial push speeds", 0.01, 20.0),
     "t_end": Parameter("float", "sqrt(m/(P d))", "duration of a transient", 1.0, 1e4),
     "dt": Parameter("float", "sqrt(m/(P d))", "sampling of v(t)", 1e-3, 1.0),
     "tol_collapse": Parameter("float", "1", "collapse tolerance on mu_I", 1e-4, 1.0),
@@ -47,11 +47,11 @@ PARAMETERS = {
     "ensemble": Parameter("int", "1", "initial conditions per mu", 2, 10_000_000),
     "seed": Parameter("int", "1", "random seed", 0, None),
     "n_collisions": Parameter("int", "1", "collisions per run at most", 2, 10_000_000),
-    "v0_min": Parameter("float", "sqrt(P d/m)", "lowest initial speed", 0.0, 100.0, lo_open=True),
-    "v0_max": Parameter("float", "sqrt(P d/m)", "highest initial speed", 0.0, 100.0, lo_open=True),
-    "v_exit": Parameter("float", "sqrt(P d/m)", "speed below which a run ends", 0.0, 100.0),
+    "v0_min": Parameter("float", "d sqrt(P d/m)", "lowest initial speed", 0.0, 100.0, lo_open=True),
+    "v0_max": Parameter("float", "d sqrt(P d/m)", "highest initial speed", 0.0, 100.0, lo_open=True),
+    "v_exit": Parameter("float", "d sqrt(P d/m)", "speed below which a run ends", 0.0, 100.0),
     "v_max": Parameter(
-        "float", "sqrt(P d/m)", "speed above which a run ends", 0.0, 1e6, lo_open=True
+        "float", "d sqrt(P d/m)", "speed above which a run ends", 0.0, 1e6, lo_open=True
     ),
 }
 

@@ -123,7 +123,7 @@ def liquid_state_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -
     """Long-time state of a grain pushed from a hollow (Andreotti 2007, fig. 2 branch 3).
 
     Outputs: ``kind`` (periodic, period-k, irregular, gas, solid, unresolved), mean
-    velocity ``v`` and its standard error ``v_err`` (sqrt(P d / m)), and for a
+    velocity ``v`` and its standard error ``v_err`` (d sqrt(P d / m)), and for a
     periodic orbit its ``period``, packing fraction ``phi``, largest Floquet
     ``multiplier`` and ``stable`` (1/0; -1 without a periodic orbit). "unresolved"
     (the run ended before n_grains grains) and a non-finite velocity of a bounded
@@ -369,7 +369,7 @@ register(
         (
             *_GRAIN_PARAMS,
             Param("n_grains", "int", 60, "grains crossed by the forward run, >= 20"),
-            Param("speed", "float", 1.0, "initial push speed (sqrt(P d / m))"),
+            Param("speed", "float", 1.0, "initial push speed (d sqrt(P d / m))"),
         ),
         "long-time state of a pushed grain: kind, v, periodic orbit (core_grain.orbits)",
         modules=("core_grain.orbits",),
@@ -397,8 +397,8 @@ register(
             *(p if p.name != "mu" else Param("mu", "float", 0.8, p.doc) for p in _GRAIN_PARAMS),
             Param("ensemble", "int", 100, "random gaseous starts averaged, >= 2"),
             Param("n_collisions", "int", 200, "collisions per run, >= 2"),
-            Param("v0_lo", "float", 3.0, "lowest initial speed (sqrt(P d / m))"),
-            Param("v0_hi", "float", 6.0, "highest initial speed (sqrt(P d / m))"),
+            Param("v0_lo", "float", 3.0, "lowest initial speed (d sqrt(P d / m))"),
+            Param("v0_hi", "float", 6.0, "highest initial speed (d sqrt(P d / m))"),
             Param("v_exit", "float", 1.0, "a run ends as dense below this speed"),
             Param("v_max", "float", 100.0, "a run ends as escaped above this speed"),
             Param("gas_fraction_min", "float", 0.95, "gaseous fraction to use a point in a fit"),
