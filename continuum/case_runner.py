@@ -462,6 +462,17 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
+def _previous_files(out: Path) -> set[str]:
+    """Names of the files a previous run recorded in ``out/run.json`` (plain names only)."""
+    try:
+        names = json.loads((out / "run.json").read_text()).get("files", [])
+    except (OSError, ValueError, AttributeError):
+        return set()
+    return {
+        n for n in names if isinstance(n, str) and n == Path(n).name and n not in ("", ".", "..")
+    }
+
+
 def check_format(case: Case, fig_format: str) -> bool:
     """True if ``fig_format`` must be passed to the case's ``write`` (not plain PNG).
 
@@ -506,6 +517,7 @@ def run_case(
     write_kwargs = {"fmt": fig_format} if check_format(case, fig_format) else {}
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
+    previous = _previous_files(out)
     started = datetime.now(UTC).isoformat(timespec="seconds")
     t0, cpu0 = time.perf_counter(), time.process_time()
     record: dict[str, Any] = {
@@ -570,6 +582,13 @@ def run_case(
             "files": [p.name for p in files],
         }
     )
+    # a rerun into the same folder replaces the previous run: its files that this run did
+    # not write again (other figure formats, other outputs) go, so that every file in the
+    # folder belongs to this run.json; files the runner did not write are left alone
+    stale = sorted(previous - {p.name for p in files} - {"run.json"})
+    for name in stale:
+        (out / name).unlink(missing_ok=True)
+    record["removed_from_previous_run"] = stale
     run_json = out / "run.json"
     run_json.write_text(json.dumps(_jsonable(record), indent=2) + "\n")
     return CaseRun(

@@ -430,3 +430,33 @@ def test_vector_figures(cases_dir, tmp_path, capsys):
     assert "writes PNG figures only" in one_error_line(capsys)
     with pytest.raises(ValueError, match="fig_format='gif' is unknown"):
         cr.run_case(cr.get_case("toy"), cr.resolve(cr.get_case("toy")), tmp_path, fig_format="gif")
+
+
+def test_a_rerun_into_the_same_folder_replaces_the_previous_run(cases_dir, tmp_path, capsys):
+    assert main(["case", "run", "toy", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "toy.png").exists()
+    (tmp_path / "notes.txt").write_text("mine")  # not written by the runner: left alone
+    first = json.loads((tmp_path / "run.json").read_text())
+    assert first["removed_from_previous_run"] == []
+    assert main(["case", "run", "toy", "--out", str(tmp_path), "--format", "svg"]) == 0
+    # the PNG of the first run is gone: every figure in the folder belongs to run.json
+    assert not (tmp_path / "toy.png").exists()
+    assert (tmp_path / "toy.svg").exists()
+    record = json.loads((tmp_path / "run.json").read_text())
+    assert record["removed_from_previous_run"] == ["toy.png"]
+    assert sorted(record["files"]) == sorted(
+        p.name
+        for p in tmp_path.iterdir()
+        if p.is_file() and p.name not in ("notes.txt", "run.json")
+    )
+    assert (tmp_path / "notes.txt").read_text() == "mine"
+    capsys.readouterr()
+
+
+def test_a_corrupt_previous_run_json_is_ignored(cases_dir, tmp_path, capsys):
+    (tmp_path / "run.json").write_text('{"files": ["../outside.txt", "/etc/passwd", 3]}')
+    (tmp_path.parent / "outside.txt").write_text("keep")
+    assert main(["case", "run", "toy", "--out", str(tmp_path)]) == 0
+    assert (tmp_path.parent / "outside.txt").read_text() == "keep"
+    assert json.loads((tmp_path / "run.json").read_text())["removed_from_previous_run"] == []
+    capsys.readouterr()
