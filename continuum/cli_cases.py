@@ -146,7 +146,8 @@ def _show(args: argparse.Namespace) -> int:
         return 0
     if args.quiet:
         return 0
-    print(f"{case.name}: {case.summary}\n  {case.path}\n")
+    print(f"{case.name}: {case.summary}\n  {case.path}")
+    print("  name = default (fast: value with --fast)  [unit; 1 = dimensionless]  meaning\n")
     for r in rows:
         fast_txt = f" (fast: {r['fast']})" if r["fast"] != r["default"] else ""
         print(
