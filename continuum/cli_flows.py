@@ -112,8 +112,20 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog=_HSTOP_EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    q.add_argument("--alpha-min", type=float, default=15.0, metavar="DEG")
-    q.add_argument("--alpha-max", type=float, default=40.0, metavar="DEG")
+    q.add_argument(
+        "--alpha-min",
+        type=float,
+        default=15.0,
+        metavar="DEG",
+        help="smallest slope of the curves, in degrees (default %(default)g)",
+    )
+    q.add_argument(
+        "--alpha-max",
+        type=float,
+        default=40.0,
+        metavar="DEG",
+        help="largest slope of the curves, in degrees (default %(default)g)",
+    )
     q.add_argument("--n-alpha", type=int, default=100, help="slopes of the curves (default 100)")
     q.add_argument(
         "--rule-alphas",
@@ -134,6 +146,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_law_options(q)
     add_thickness_options(q)
     add_output_options(q)
+    _set_help(
+        q,
+        "--csv",
+        "write the threshold curves: alpha_deg, h_start, h_stop (m), h_start_over_d, "
+        "h_stop_over_d (one row per slope)",
+    )
     q.set_defaults(func=run_hstop)
 
     s = sub.add_parser(
@@ -159,6 +177,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_law_options(s)
     add_output_options(s)
     s.set_defaults(func=run_shear)
+
+
+def _set_help(parser: argparse.ArgumentParser, option: str, text: str) -> None:
+    """Replace the help of ``option`` added by a shared helper (argparse keeps no public setter)."""
+    for action in parser._actions:
+        if option in action.option_strings:
+            action.help = text
+            return
+    msg = f"no option {option} to document"
+    raise KeyError(msg)
+
+
+def _band_message(curves) -> str:  # type: ignore[no-untyped-def]
+    """Say whether h_start > h_stop somewhere (a hysteresis band) or the curves coincide."""
+    hs, ht = curves.h_stop, curves.h_start
+    both = np.isfinite(hs) & np.isfinite(ht)
+    gap = np.zeros(hs.shape, dtype=bool)
+    gap[both] = np.abs(ht[both] - hs[both]) > 1e-9 * np.maximum(hs[both], ht[both])
+    gap |= np.isfinite(hs) != np.isfinite(ht)  # h_stop finite, h_start infinite: band too
+    if not np.any(gap):
+        return "h_start = h_stop at every slope (kappa = 1): no hysteresis band"
+    a = curves.alpha_deg[gap]
+    return (
+        f"hysteresis band: h_start > h_stop for {a.min():.4g} <= alpha <= {a.max():.4g} deg "
+        "(layers in between flow or rest depending on their history)"
+    )
 
 
 def _save(fig, path: str) -> None:  # type: ignore[no-untyped-def]
@@ -265,8 +309,11 @@ def run_hstop(args: argparse.Namespace) -> int:
         _save(plot_hstop(curves, rule), args.plot)
     flowing = rule.state == "flowing"
     beta = rule.beta() if np.any(flowing) else None
+    message = _band_message(curves)
     if args.json:
         out = {
+            "status": "ok",
+            "message": message,
             "curves": curves.to_dict(),
             "flow_rule": {
                 "alpha_deg": rule.alpha_deg.tolist(),
@@ -300,6 +347,7 @@ def run_hstop(args: argparse.Namespace) -> int:
                 f"flow rule: Fr ~ beta h/h_stop with beta={beta:.4g} "
                 f"({int(flowing.sum())} flowing points, {args.pressure} pressure)"
             )
+        print(message)
     return 0
 
 

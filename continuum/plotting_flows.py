@@ -72,6 +72,18 @@ def plot_incline(results: Sequence[InclineResult], title: str = "") -> Figure:
     return fig
 
 
+def has_bistable_band(curves: ThresholdCurves, rtol: float = 1e-9) -> bool:
+    """True if h_start exceeds h_stop (relatively, by more than ``rtol``) at some slope.
+
+    With kappa = 1 the two curves coincide and there is no history-dependent band.
+    """
+    hs, ht = np.asarray(curves.h_stop, dtype=float), np.asarray(curves.h_start, dtype=float)
+    both = np.isfinite(hs) & np.isfinite(ht)
+    gap = np.abs(ht[both] - hs[both]) > rtol * np.maximum(np.abs(hs[both]), np.abs(ht[both]))
+    # one curve finite where the other is not: the band is there (h_start infinite)
+    return bool(np.any(gap) or np.any(np.isfinite(hs) != np.isfinite(ht)))
+
+
 def plot_thresholds(curves: ThresholdCurves, ax: Axes | None = None) -> Axes:
     """h_start(alpha) and h_stop(alpha) in grain diameters; the band between is bistable."""
     if ax is None:
@@ -81,15 +93,13 @@ def plot_thresholds(curves: ThresholdCurves, ax: Axes | None = None) -> Axes:
     ht = np.where(np.isfinite(curves.h_start), curves.h_start / curves.d, np.nan)
     ax.plot(a, hs, "C0-", lw=1.8, label=r"$h_{stop}(\alpha)$: flowing layers stop below")
     ax.plot(a, ht, "C3--", lw=1.8, label=r"$h_{start}(\alpha)$: layers at rest start above")
-    ax.fill_between(
-        a,
-        hs,
-        ht,
-        where=np.isfinite(hs) & np.isfinite(ht),
-        color="C1",
-        alpha=0.15,
-        label="bistable (history dependent)",
-    )
+    both = np.isfinite(hs) & np.isfinite(ht)
+    if has_bistable_band(curves):  # kappa = 1: h_start = h_stop, no band to shade or name
+        ax.fill_between(
+            a, hs, ht, where=both, color="C1", alpha=0.15, label="bistable (history dependent)"
+        )
+    else:
+        ax.set_title(r"$h_{start} = h_{stop}$: no hysteresis band", fontsize=9)
     ax.set_xlabel(r"slope $\alpha$ (deg)")
     ax.set_ylabel(r"$h/d$")
     top = np.nanmax(np.concatenate([hs[np.isfinite(hs)], ht[np.isfinite(ht)], [1.0]]))

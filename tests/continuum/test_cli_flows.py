@@ -240,3 +240,44 @@ def test_thickness_data_option(tmp_path, capsys):
         ]
     )
     assert code == 2
+
+
+@pytest.mark.parametrize(("kappa", "band"), [("1", False), ("0.9", True)])
+def test_hstop_status_message_and_band_legend(tmp_path, capsys, kappa, band):
+    """kappa = 1: h_start = h_stop, so no shaded band and no legend entry naming one."""
+    import matplotlib.pyplot as plt
+
+    from continuum import plotting_flows
+
+    png = tmp_path / "h.png"
+    argv = ["hstop", "--theta-1", "20.9", "--theta-2", "32.76", "--thickness-l", "0.00065"]
+    out = run_json(
+        capsys, [*argv, "--kappa", kappa, "--n-alpha", "60", "--json", "--plot", str(png)]
+    )
+    assert out["status"] == "ok"
+    assert ("no hysteresis band" in out["message"]) is not band
+    hs = np.array([np.inf if x is None else x for x in out["curves"]["h_stop"]])
+    ht = np.array([np.inf if x is None else x for x in out["curves"]["h_start"]])
+    assert np.array_equal(hs, ht) is not band
+    fp = ForterrePouliquen(20.9, 32.76, 0.00065, kappa=float(kappa))
+    from continuum.incline import threshold_curves
+
+    law = ExponentialLaw(0.38, 0.26, 0.3)  # any law: the thresholds come from the thickness law
+    curves = threshold_curves(np.linspace(15, 40, 60), law, fp)
+    assert plotting_flows.has_bistable_band(curves) is band
+    ax = plotting_flows.plot_thresholds(curves)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert ("bistable (history dependent)" in labels) is band
+    assert len(ax.collections) == int(band)  # the shaded band is the only collection
+    plt.close(ax.figure)
+    assert png.stat().st_size > 10_000
+
+
+def test_hstop_help_documents_alpha_range_and_csv(capsys):
+    with pytest.raises(SystemExit):
+        main(["hstop", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "smallest slope of the curves, in degrees (default 15)" in text
+    assert "largest slope of the curves, in degrees (default 40)" in text
+    assert "profile columns" not in text
+    assert "alpha_deg, h_start, h_stop" in text
