@@ -155,6 +155,16 @@ def plot_hstop(curves: ThresholdCurves, rule: FlowRule | None = None) -> Figure:
     return fig
 
 
+def threshold_name(law: object) -> str:
+    """Symbol of a law's flow threshold mu(I -> 0) (its ``mu_min``): mu_s (Jop), mu_d (eq. 6)."""
+    mu0 = float(law.mu_min)  # type: ignore[attr-defined]
+    for attr, sym in (("mu_s", r"$\mu_s$"), ("mu_d", r"$\mu_d$")):
+        v = getattr(law, attr, None)
+        if isinstance(v, float) and v == mu0:
+            return sym
+    return r"$\mu(I\to 0)$"
+
+
 def plot_shear(
     results: Sequence[ShearResult],
     labels: Sequence[str] | None = None,
@@ -165,6 +175,7 @@ def plot_shear(
     ``zoom_d``: show only the ``zoom_d`` grain diameters next to the moving wall.
     """
     fig, (ax_u, ax_m) = plt.subplots(1, 2, figsize=(9.0, 4.2), sharey=True)
+    thresholds: dict[float, str] = {}  # mu(I -> 0) of each distinct law, with its symbol
     for k, r in enumerate(results):
         m = r.material
         lab = (
@@ -173,7 +184,7 @@ def plot_shear(
             else (
                 ("gravity" if r.gravity else "no gravity")
                 + rf", $P_w/\rho g d={r.p_wall / (m.rho * m.g * m.d):.3g}$"
-                + rf", $\mathcal{{N}}={r.n_eff:g}$"
+                + rf", $\mathcal{{N}}=n_{{eff}}={r.n_eff:g}$"
             )
         )
         if r.u is not None and r.v_wall > 0:
@@ -181,10 +192,20 @@ def plot_shear(
             if r.gravity and r.band_yield < r.gap:
                 ax_u.axhline(r.z_yield / m.d, color=line.get_color(), lw=0.8, ls=":")
         ax_m.plot(r.mu, r.z / m.d, lw=1.5)
-        ax_m.axvline(r.law.mu_min, color="0.5", lw=0.8, ls="--")
+        thresholds.setdefault(float(r.law.mu_min), threshold_name(r.law))
+    for k, (mu0, name) in enumerate(thresholds.items()):
+        ax_m.axvline(
+            mu0,
+            color="0.5",
+            lw=0.8,
+            ls=("--", "-.", ":")[k % 3],
+            label=rf"flow threshold {name}$={mu0:.3g}$",
+        )
     ax_u.set_xlabel(r"$u/V$")
     ax_u.set_ylabel(r"$z/d$ (moving wall at the top)")
-    ax_m.set_xlabel(r"$\mu=\tau/P$ (dashed: $\mu_{min}$)")
+    ax_m.set_xlabel(r"$\mu=\tau/P$")
+    if thresholds:
+        ax_m.legend(fontsize=7, loc="lower right")
     for ax in (ax_u, ax_m):
         ax.grid(alpha=0.3)
     ax_u.set_xlim(0.0, 1.02)
@@ -192,7 +213,12 @@ def plot_shear(
         top = results[0].gap / results[0].material.d
         ax_u.set_ylim(top - zoom_d, top + 0.02 * zoom_d)
     ax_u.legend(fontsize=7, loc="lower right")
-    fig.suptitle("steady plane shear (dotted: yield height)", fontsize=10)
+    fig.suptitle(
+        "steady plane shear (dotted: yield height); "
+        r"$\mathcal{N}=n_{eff}$: grains moving coherently, "
+        r"$I=\dot\gamma d\sqrt{\mathcal{N}\rho_p/P}$",
+        fontsize=10,
+    )
     fig.tight_layout()
     return fig
 

@@ -281,3 +281,35 @@ def test_hstop_help_documents_alpha_range_and_csv(capsys):
     assert "largest slope of the curves, in degrees (default 40)" in text
     assert "profile columns" not in text
     assert "alpha_deg, h_start, h_stop" in text
+
+
+@pytest.mark.parametrize(
+    ("law_args", "symbol"), [([], r"$\mu_s$"), (["--law", "exponential"], r"$\mu_d$")]
+)
+def test_shear_plot_names_the_threshold_and_n_eff(tmp_path, capsys, law_args, symbol):
+    """The dashed line sits at the law's mu(I -> 0) and is named after it; N is n_eff."""
+    from continuum import plotting_flows
+    from continuum.material import Material
+    from continuum.rheology import JopLaw
+    from continuum.shear import solve_shear
+
+    png = tmp_path / "s.png"
+    argv = ["shear", "--gap", "0.02", "--p-wall", "100", "--v-wall", "0.1", "--gravity"]
+    out = run_json(capsys, [*argv, *law_args, "--json", "--plot", str(png)])
+    assert png.stat().st_size > 10_000
+    law = (
+        ExponentialLaw(0.38, 0.26, 0.3)
+        if law_args
+        else JopLaw(math.tan(math.radians(20.9)), math.tan(math.radians(32.76)), 0.279)
+    )
+    assert out["law"]["name"] == type(law).__name__
+    r = solve_shear(law, Material(), gap=0.02, p_wall=100.0, v_wall=0.1, gravity=True, n_points=41)
+    fig = plotting_flows.plot_shear([r])
+    ax_u, ax_m = fig.axes
+    (thr,) = [ln for ln in ax_m.get_lines() if ln.get_label().startswith("flow threshold")]
+    assert thr.get_xdata()[0] == pytest.approx(law.mu_min)
+    assert thr.get_label() == rf"flow threshold {symbol}$={law.mu_min:.3g}$"
+    assert "min" not in ax_m.get_xlabel()
+    (lab,) = [t.get_text() for t in ax_u.get_legend().get_texts()]
+    assert r"$\mathcal{N}=n_{eff}=1$" in lab
+    assert "n_{eff}" in fig._suptitle.get_text()
