@@ -31,8 +31,18 @@ class CoarseVelocity:
     xtol: float
 
 
+#: Up to this many times, each root is found by Brent's method; more are solved together
+#: by a vectorised bisection (one ``positions`` call per halving for all of them).
+_SCALAR_MAX = 8
+
+
 def coarse_velocity(traj: Trajectory, t, xtol: float = 1e-12) -> CoarseVelocity:
-    """The seed's v(t) = 1/tau(t) at the times ``t`` (rescaled units).
+    """The seed's v(t) = 1/tau(t) at the times ``t`` (rescaled units: v in d sqrt(P d / m)).
+
+    tau(t) solves x(t + tau/2) - x(t - tau/2) = 1: its bracket is shrunk geometrically from
+    the widest window that fits in the run to the first crossing (x may back-track), then
+    the root is found to ``xtol`` by Brent's method (a few times) or by a bisection
+    vectorised over all the times (many). Both stop within ``xtol`` of the root.
 
     Parameters
     ----------
@@ -44,6 +54,51 @@ def coarse_velocity(traj: Trajectory, t, xtol: float = 1e-12) -> CoarseVelocity:
         Absolute tolerance on tau.
     """
     t = np.atleast_1d(np.asarray(t, dtype=float))
+    if t.size <= _SCALAR_MAX:
+        return _coarse_velocity_scalar(traj, t, xtol)
+    v = np.full(t.shape, np.nan)
+    ok = np.zeros(t.shape, dtype=bool)
+    t_end = traj.t_end
+
+    def gap(tau: np.ndarray, tc: np.ndarray) -> np.ndarray:
+        x, _ = traj.positions(np.concatenate([tc - 0.5 * tau, tc + 0.5 * tau]))
+        return x[tc.size :] - x[: tc.size] - 1.0
+
+    tau_max = 2.0 * np.minimum(t, t_end - t)
+    idx = np.flatnonzero(tau_max > 0.0)
+    if idx.size == 0:
+        return CoarseVelocity(t, v, ok, xtol)
+    short = gap(tau_max[idx], t[idx]) < 0.0
+    if traj.status == "trapped":  # at rest for good: v = 0, defined
+        rest = idx[short & (t[idx] >= traj.segments[-1].t0)]
+        v[rest], ok[rest] = 0.0, True
+    idx = idx[~short]
+    tc, tau = t[idx], tau_max[idx].copy()
+    # shrink each bracket geometrically to the first crossing (x may back-track)
+    active = np.ones(idx.size, dtype=bool)
+    while True:
+        act = np.flatnonzero(active & (tau > 1e-9))
+        if act.size == 0:
+            break
+        wide = gap(0.5 * tau[act], tc[act]) >= 0.0
+        tau[act[wide]] *= 0.5
+        active[act[~wide]] = False
+    lo, hi = 0.5 * tau, tau
+    good = gap(lo, tc) < 0.0  # gap(hi) >= 0 by construction
+    idx, tc, lo, hi = idx[good], tc[good], lo[good], hi[good]
+    while True:
+        wide = np.flatnonzero(hi - lo > xtol)
+        if wide.size == 0:
+            break
+        mid = 0.5 * (lo[wide] + hi[wide])
+        up = gap(mid, tc[wide]) >= 0.0
+        hi[wide[up]] = mid[up]
+        lo[wide[~up]] = mid[~up]
+    v[idx], ok[idx] = 1.0 / (0.5 * (lo + hi)), True
+    return CoarseVelocity(t, v, ok, xtol)
+
+
+def _coarse_velocity_scalar(traj: Trajectory, t: np.ndarray, xtol: float) -> CoarseVelocity:
     v = np.full(t.shape, np.nan)
     ok = np.zeros(t.shape, dtype=bool)
     t_end = traj.t_end
@@ -60,7 +115,6 @@ def coarse_velocity(traj: Trajectory, t, xtol: float = 1e-12) -> CoarseVelocity:
             if traj.status == "trapped" and tc >= traj.segments[-1].t0:
                 v[k], ok[k] = 0.0, True
             continue
-        lo, hi = 0.0, tau_max
         # shrink the bracket geometrically to the first crossing (x may back-track)
         tau = tau_max
         while tau > 1e-9 and gap(0.5 * tau, tc) >= 0.0:
