@@ -83,8 +83,13 @@ def _cmd_branches(args) -> int:
         msg = f"--mu={args.mu!r}: mu must lie in [0, 10]"
         raise ValueError(msg)
     p = _params(args)
+    tr = None
     with busy("branches", args.quiet):  # no progress hook: elapsed time
         rows = branches(p, mus)
+        if args.plot:  # mu_d and mu_inf marked on the figure, as in the case (~0.3 s)
+            from core_grain.transitions import transitions
+
+            tr = transitions(p)
     columns = ("branch", "mu", "v", "phi", "stable", "multiplier")
     if args.csv:
         with open(args.csv, "w", newline="") as fh:
@@ -102,14 +107,10 @@ def _cmd_branches(args) -> int:
                     ]
                 )
     if args.plot:
-        import matplotlib.pyplot as plt
+        from core_grain.plotting import plot_fig2, save_figure
 
-        from core_grain.plotting import plot_phase_diagram_phi, plot_phase_diagram_v, save_figure
-
-        fig, (ax_v, ax_phi) = plt.subplots(1, 2, figsize=(12, 5), layout="constrained")
-        plot_phase_diagram_v(rows, ax=ax_v, params=p)
-        plot_phase_diagram_phi(rows, ax=ax_phi, params=p)
-        save_figure(fig, args.plot)
+        # the x axis spans the requested mu range, not only where branches exist
+        save_figure(plot_fig2(rows, tr, p, mu_max=float(np.max(mus))), args.plot)
     counts = {b: sum(o.branch == b for o in rows) for b in (1, 2, 3, 4)}
     if args.json:
         out = {
@@ -134,6 +135,8 @@ def _cmd_branches(args) -> int:
     elif not args.quiet:
         where = f" to {args.csv}" if args.csv else ""
         print(f"wrote {len(rows)} branch points{where} (per branch: {counts})", file=sys.stderr)
+        if args.plot:
+            print(f"wrote {args.plot}", file=sys.stderr)
     return 0
 
 
@@ -190,6 +193,8 @@ def _cmd_simulate(args) -> int:
     elif not args.quiet:
         where = f"; wrote {args.csv}" if args.csv else ""
         print(f"{tr.status}: {tr.message}; {len(tr.events)} events{where}", file=sys.stderr)
+        if args.plot:
+            print(f"wrote {args.plot}", file=sys.stderr)
     return 0 if tr.success else 1
 
 

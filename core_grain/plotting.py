@@ -98,15 +98,17 @@ def _draw_branch(ax: Axes, pts: list[PeriodicOrbit], quantity: str, branch: int)
         )
 
 
-def _mark_transitions(ax: Axes, tr: Transitions | None, mu_s: float | None) -> None:
-    """Thin vertical lines at mu_d, mu_s and mu_inf, named at the top of the axes."""
+def _mark_transitions(
+    ax: Axes, tr: Transitions | None, mu_s: float | None, mu_hi: float = math.inf
+) -> None:
+    """Thin vertical lines at mu_d, mu_s and mu_inf up to ``mu_hi``, named at the top."""
     marks = []
     if tr is not None and tr.status in ("converged", "failed"):
         marks += [(tr.mu_d, r"$\mu_d$"), (tr.mu_inf, r"$\mu_\infty$")]
     if mu_s is not None:
         marks.append((mu_s, r"$\mu_s$"))
     for x, name in marks:
-        if not math.isfinite(x):
+        if not math.isfinite(x) or x > mu_hi:  # beyond the axis: its name would float outside
             continue
         ax.axvline(x, color="0.6", lw=0.8, ls=":", zorder=1)
         ax.annotate(
@@ -217,12 +219,12 @@ def plot_phase_diagram_v(
     if vis:
         o = vis[len(vis) // 3]
         _label(ax, o.mu + 0.05 * mu_hi, o.v + 1.5 * dv, "4", BRANCH_COLORS[4])
-    _mark_transitions(ax, tr, None if pars is None else pars[3])
+    _mark_transitions(ax, tr, None if pars is None else pars[3], mu_hi)
     ax.set_xlim(mu_lo, mu_hi)
     ax.set_ylim(-0.02 * v_max, v_max)
     ax.set_xlabel(_MU_LABEL)
     ax.set_ylabel(_V_LABEL)
-    _legend(ax, "upper right")
+    _legend(ax, "best")  # upper right is empty for mu up to 0.8, not for a narrower range
     _slide_fonts(ax)
     return ax
 
@@ -254,15 +256,39 @@ def plot_phase_diagram_phi(
             o = pts[int(where * (len(pts) - 1))]
             _label(ax, o.mu, o.phi + side * 0.07 * span, str(b), BRANCH_COLORS[b])
     pars = _params_of(transitions, params)
-    _mark_transitions(ax, transitions, None if pars is None else pars[3])
-    ax.set_xlim(0.0, max(mus) if mu_max is None else float(mu_max))
+    mu_hi = max(mus) if mu_max is None else float(mu_max)
+    _mark_transitions(ax, transitions, None if pars is None else pars[3], mu_hi)
+    ax.set_xlim(0.0, mu_hi)
     if phis:
         ax.set_ylim(min(phis) - 0.12 * span, max(phis) + 0.12 * span)
     ax.set_xlabel(_MU_LABEL)
     ax.set_ylabel(_PHI_LABEL)
-    _legend(ax, "center right")
+    _legend(ax, "best")  # branch 2 crosses the middle right of the panel: let matplotlib avoid it
     _slide_fonts(ax)
     return ax
+
+
+def plot_fig2(
+    branches: Sequence[PeriodicOrbit],
+    transitions: Transitions | None = None,
+    params: GrainParams | None = None,
+    mu_max: float | None = None,
+) -> Figure:
+    """Seed fig. 2 as one figure: (a) :func:`plot_phase_diagram_v`, (b)
+    :func:`plot_phase_diagram_phi`, side by side, titled with (e, f, j, lam) if known."""
+    fig, (ax_v, ax_phi) = plt.subplots(1, 2, figsize=(14.0, 5.4), layout="constrained")
+    plot_phase_diagram_v(branches, ax_v, transitions, params, mu_max=mu_max)
+    plot_phase_diagram_phi(branches, ax_phi, transitions, params, mu_max=mu_max)
+    p = params
+    if p is not None:
+        fig.suptitle(
+            f"Phase diagram of one grain (seed fig. 2): e = {p.e:g}, f = {p.f:g}, "
+            f"j = {p.j:g}, λ = {p.lam:g}",
+            fontsize=14,
+        )
+    ax_v.set_title("(a)", loc="left", fontsize=13)
+    ax_phi.set_title("(b)", loc="left", fontsize=13)
+    return fig
 
 
 def _legend(ax: Axes, loc: str) -> None:
