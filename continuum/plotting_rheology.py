@@ -6,6 +6,7 @@ return it; they never show or save, except :func:`save_figure`, which takes a pa
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -25,9 +26,32 @@ _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 _SAVE_FORMATS = (".png", ".svg", ".pdf")
 
 
+# the fit's parameter names as the symbols of the equations
+_PARAM_SYMBOL = {
+    "mu_d": r"\mu_d",
+    "dmu": r"\delta\mu",
+    "i_d": r"I_d",
+    "mu_s": r"\mu_s",
+    "mu_2": r"\mu_2",
+    "i0": r"I_0",
+}
+_THETA_SERIES = re.compile(r"theta(\d+(?:\.\d+)?)")
+
+
+def param_symbol(name: str) -> str:
+    """Mathtext symbol of a fitted parameter (``dmu`` -> ``$\\delta\\mu$``); else the name."""
+    return f"${_PARAM_SYMBOL[name]}$" if name in _PARAM_SYMBOL else name
+
+
+def series_label(name: str) -> str:
+    """Legend text of a data series: ``theta21`` -> ``θ = 21°`` (a chute angle), else the name."""
+    m = _THETA_SERIES.fullmatch(name)
+    return f"θ = {m.group(1)}°" if m else name
+
+
 def _law_label(fit: FitResult) -> str:
     pars = ", ".join(
-        f"{n}={v:.3g}±{e:.2g}"
+        f"{param_symbol(n)} = {v:.3g} ± {e:.2g}"
         for n, v, e in zip(fit.param_names, fit.values, fit.errors, strict=True)
     )
     return f"{_LAW_LABEL[fit.law_name]}\n{pars}"
@@ -59,9 +83,9 @@ def plot_friction_data(data: FrictionData, ax: Axes | None = None) -> Axes:
             mfc="none",
             capsize=2,
             lw=0.8,
-            label=name,
+            label=series_label(str(name)),
         )
-    ax.set_xlabel(r"$I$")
+    ax.set_xlabel(r"inertial number $I$")
     ax.set_ylabel(r"$\mu_I = \tau/P$")
     return ax
 
