@@ -216,7 +216,13 @@ def write(result: ErodibleFronts, outdir: str | Path, fmt: str = "png") -> list[
 
 
 def _slopes_figure(result: ErodibleFronts, plt: Any) -> Any:
-    """Measured slopes against the grid, with the seed's and the tip-balance predictions."""
+    """Measured slopes against the grid, with the seed's and the tip-balance predictions.
+
+    A slope is the angle beta of the thin-layer stress ratio, tan(beta) = tan(alpha) - ds/dx
+    (continuum.fronts.measure), the quantity the seed compares with mu_inf and mu_d.
+    """
+    from matplotlib.ticker import FixedFormatter, FixedLocator, NullLocator
+
     fig, ax = plt.subplots(figsize=(7.0, 4.6), layout="constrained")
     cells = [int(r.setup["cells"]) for r in result.runs]
     v_e, v_w = result.finest.model.erosion_speed, result.weak.model.erosion_speed
@@ -238,11 +244,25 @@ def _slopes_figure(result: ErodibleFronts, plt: Any) -> Any:
     ax.axhline(a_d, color="C2", ls="--", label=rf"seed, interface: $\arctan\mu_d$ = {a_d:.1f}°")
     ax.axhline(result.finest.model.alpha_deg, color="0.5", ls=":",
                label=rf"pile slope $\alpha$ = {result.finest.model.alpha_deg:.1f}°")  # fmt: skip
-    ax.set_xlabel("cells")
-    ax.set_ylabel("slope angle (deg, thin-layer stress ratio)")
+    ax.set_xlabel("cells (grid size; log scale)")
+    ax.set_ylabel(r"slope angle $\beta$ (deg)")
     ax.set_title("what the model selects, against the seed's prediction", fontsize=10)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    # ticks at the grids used, plainly labelled (no 3x10^2 minor labels)
+    grids = sorted({*cells, nw})
+    ax.xaxis.set_major_locator(FixedLocator(grids))
+    ax.xaxis.set_major_formatter(FixedFormatter([str(n) for n in grids]))
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.grid(alpha=0.3)
+    ax.legend(
+        fontsize=7,
+        loc="center left",
+        bbox_to_anchor=(1.01, 0.5),
+        title="measured behind the tip:\n"
+        r"$\tan\beta = \tan\alpha - \partial s/\partial x$"
+        "\n(free surface s; interface: bed b),\nthe stress ratio a grain there feels",
+        title_fontsize=7,
+        alignment="left",
+    )
     ax.set_xlim(min(cells) / 1.5, max(cells) * 1.5)
     return fig
 
