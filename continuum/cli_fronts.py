@@ -32,7 +32,18 @@ Examples:
   granflow front --scenario rigid --alpha 16.7 --cells 600 --json
   granflow front --scenario erodible --alpha 16.7 --trigger feed --plot front.png \\
       --animate front.gif --csv front.csv
+
+JSON status fields:
+  status          completed (the run reached t_end; rigid: the travelling wave too) or
+                  failed (message says what stopped); status_code is the integer (0 = completed)
+  measure_status  complete (every quantity measured), partial (a slope not measured, e.g.
+                  no interface on a rigid incline: see measure_message) or no_speed (fewer
+                  than 3 snapshots to fit the front speed); measure_status_code 0, 1, 2
 """
+
+# integer codes of ScenarioResult.status and FrontMeasurement.status, named for the JSON
+STATUS_NAMES = {0: "completed"}
+MEASURE_STATUS_NAMES = {0: "complete", 1: "partial", 2: "no_speed"}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -172,7 +183,7 @@ def _text(summary: dict[str, object]) -> str:
     ]
     if "shape_error" in summary:
         lines.append(f"  front shape vs travelling wave: max error {fmt('shape_error')} h_inf")
-    lines.append(f"  measurement: {summary['measure_message']}")
+    lines.append(f"  measurement {summary['measure_status']}: {summary['measure_message']}")
     return "\n".join(lines)
 
 
@@ -213,8 +224,21 @@ def run(args: argparse.Namespace) -> int:
     return _report(args, result)
 
 
+def named_status(summary: dict[str, object]) -> dict[str, object]:
+    """``status`` and ``measure_status`` as words, the integers kept as ``*_code``."""
+    out = dict(summary)
+    for key, names, other in (
+        ("status", STATUS_NAMES, "failed"),
+        ("measure_status", MEASURE_STATUS_NAMES, "unknown"),
+    ):
+        code = int(out[key])  # type: ignore[call-overload]
+        out[key] = names.get(code, other)
+        out[f"{key}_code"] = code
+    return out
+
+
 def _report(args: argparse.Namespace, result: ScenarioResult) -> int:
-    summary = json_safe(result.summary())
+    summary = named_status(json_safe(result.summary()))
     if args.csv:
         summary["csv"] = str(write_csv(result, args.csv))
     if args.plot or args.animate:
