@@ -4,8 +4,8 @@ Reproduces the seed's fig. 4 (Andreotti 2007, EPL 79, 34001). (a) the steady cur
 (the liquid branch read the other way round), the transients mu_I = mu - dv/dt at
 mu = 0.15, 0.30, 0.45 from several pushes, and their collapse on the steady curve; the
 seed's eq. (6) fitted to the steady curve. (b) the ensemble-averaged acceleration in the
-gaseous regime and the fit <dv/dt> = mu - mu_g. About 21 s at full resolution,
-4 s with --fast (measured: BENCHMARKS.md, "Teaching cases").
+gaseous regime and the fit <dv/dt> = mu - mu_g. About 8 s at full resolution,
+2 s with --fast (measured: BENCHMARKS.md, "Teaching cases").
 
 Run: granflow case run friction_fig4 [--fast] [--set ensemble=500]
 """
