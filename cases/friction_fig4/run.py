@@ -48,7 +48,9 @@ PARAMETERS = {
     "seed": Parameter("int", "1", "random seed", 0, None),
     "n_collisions": Parameter("int", "1", "collisions per run at most", 2, 10_000_000),
     "v0_min": Parameter("float", "d sqrt(P d/m)", "lowest initial speed", 0.0, 100.0, lo_open=True),
-    "v0_max": Parameter("float", "d sqrt(P d/m)", "highest initial speed", 0.0, 100.0, lo_open=True),
+    "v0_max": Parameter(
+        "float", "d sqrt(P d/m)", "highest initial speed", 0.0, 100.0, lo_open=True
+    ),
     "v_exit": Parameter("float", "d sqrt(P d/m)", "speed below which a run ends", 0.0, 100.0),
     "v_max": Parameter(
         "float", "d sqrt(P d/m)", "speed above which a run ends", 0.0, 1e6, lo_open=True

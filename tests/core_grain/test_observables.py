@@ -39,4 +39,5 @@ def test_vectorised_roots_equal_brent_within_the_tolerance(kw):
     # where defined
     assert np.isfinite(a.v[a.defined]).all()
     if tr.status == "trapped":  # at rest for good at the end: v = 0 there, defined
-        assert a.defined[-2] and a.v[-2] == 0.0
+        assert a.defined[-2]
+        assert a.v[-2] == 0.0
