@@ -300,6 +300,15 @@ class InclineResult:
             "n_points": int(self.z.size),
             "status": self.status,
             "message": self.message,
+            "units": {
+                "alpha_deg": "deg",
+                "h": "m",
+                "u_surface": "m/s",
+                "u_mean": "m/s",
+                "flux": "m^2/s (per unit width)",
+                "I": "1",
+                "froude": "1",
+            },
         }
 
 

@@ -296,6 +296,7 @@ def test_columns_dimensionless():
     np.testing.assert_allclose(c["z_over_d"], np.linspace(0, 10, 11), rtol=1e-13)
     np.testing.assert_allclose(c["u_over_sqrt_gd"] * math.sqrt(MAT.g * D), r.u, rtol=1e-14)
     assert set(r.to_dict()) >= {"state", "u_surface", "u_mean", "flux", "froude", "I"}
+    assert r.to_dict()["units"]["u_surface"] == "m/s"  # SI, named in the JSON
 
 
 @settings(max_examples=60, deadline=None)
