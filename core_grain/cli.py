@@ -164,8 +164,9 @@ def _cmd_simulate(args) -> int:
     t = np.linspace(0.0, args.t_end, args.samples)
     x, y = tr.positions(t)
     modes = tr.modes(t)
-    # v(t) = 1/tau(t) is a root search per sample (the slow part): by chunks, for the bar
-    chunks = np.array_split(np.arange(t.size), min(t.size, 100))
+    # v(t) = 1/tau(t): a root search per sample, vectorised over a chunk; 10 chunks keep the
+    # bar moving without losing the vectorisation (chunks of at least 200 samples)
+    chunks = np.array_split(np.arange(t.size), max(1, min(10, t.size // 200)))
     v = np.empty(t.size)
     defined = np.empty(t.size, dtype=bool)
     with StepProgress("coarse velocity", args.quiet, unit="sample") as step:
