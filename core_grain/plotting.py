@@ -456,6 +456,7 @@ def plot_trajectory(
         Horizontal extent drawn (d); default the whole path. Use the same range for
         several panels so that they share one scale.
     """
+    standalone = ax is None
     if ax is None:
         _, ax = plt.subplots(figsize=(10.0, 2.6), layout="constrained")
     p = traj.params
@@ -470,8 +471,8 @@ def plot_trajectory(
     for tk in np.linspace(0.0, t_stop, max(n_snapshots, 2)):
         xk, yk = traj.positions(tk)
         ax.add_patch(Circle((xk[0], yk[0]), 0.5, fc="none", ec="tab:orange", lw=0.9, alpha=0.8))
-    ax.plot(x, np.where(flying, np.nan, y), "-", color="k", lw=1.3, label="contact")
-    ax.plot(x, np.where(flying, y, np.nan), ":", color="k", lw=1.3, label="flight")
+    ax.plot(x, np.where(flying, np.nan, y), "-", color="k", lw=1.3, label="centre in contact")
+    ax.plot(x, np.where(flying, y, np.nan), ":", color="k", lw=1.3, label="centre in flight")
     ax.set_aspect("equal")
     ax.set_xlim(lo * p.lam - 0.5, hi * p.lam + 0.5)
     if x_range is not None:
@@ -481,6 +482,13 @@ def plot_trajectory(
     ax.set_ylabel(r"$y$  [$d$]")
     text = label if label is not None else rf"$\mu$ = {p.mu:g}"
     ax.text(0.01, 0.95, text, transform=ax.transAxes, ha="left", va="top", fontsize=12)
+    if standalone:
+        # which line style is which, and a figure as tall as the equal-aspect axes need
+        ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=10, ncols=2,
+                  frameon=False, borderaxespad=0.2)  # fmt: skip
+        x0, x1 = ax.get_xlim()
+        y0, y1 = ax.get_ylim()
+        ax.figure.set_size_inches(10.0, min(8.0, 1.1 + 10.0 * (y1 - y0) / (x1 - x0)))
     _slide_fonts(ax)
     return ax
 

@@ -124,3 +124,21 @@ def test_trajectory_to_scale_and_save(tmp_path):
     with pytest.raises(ValueError, match="unsupported extension"):
         plotting.save_figure(plt.figure(), tmp_path / "t.gif")
     plt.close("all")
+
+
+def test_standalone_trajectory_says_which_line_is_contact_and_which_flight():
+    p = GrainParams(mu=0.3)
+    tr = simulate(p, *push_state(p), t_end=20.0)
+    ax = plotting.plot_trajectory(tr)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == ["centre in contact", "centre in flight"]
+    # the figure is about as tall as the equal-aspect axes need (no tall blank bands)
+    w, h = ax.figure.get_size_inches()
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    assert h < 1.2 + w * (y1 - y0) / (x1 - x0)
+    plt.close(ax.figure)
+    # inside a caller's figure (the case's panels) no legend is added
+    fig, axes = plt.subplots(1, 2)
+    assert plotting.plot_trajectory(tr, ax=axes[0]).get_legend() is None
+    plt.close(fig)
