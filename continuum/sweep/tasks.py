@@ -17,7 +17,11 @@ Registered computations:
 * ``grain.gas``: ensemble-averaged acceleration of the gaseous grain from random
   starts drawn from the point's seed (core_grain.gas.gas_point);
 * ``continuum.incline``: steady inclined plane with a mu(I) law and an optional
-  thickness law (continuum.incline.solve_incline).
+  thickness law (continuum.incline.solve_incline);
+* ``continuum.shear``: steady plane shear between rough walls, with or without
+  gravity across the gap, and its shear band (continuum.shear.solve_shear);
+* ``continuum.front``: one avalanche-front scenario, rigid or erodible incline, and
+  the measured front speed and slopes (continuum.fronts.scenarios).
 
 Deterministic computations ignore the seed; stochastic ones (ensembles) must draw
 every random number from it, so that a point's result does not depend on which
@@ -277,17 +281,9 @@ def _incline_defaults() -> tuple[Param, ...]:
     )
 
 
-def incline_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outputs:
-    """Steady uniform flow on an incline: state, I, surface and mean velocity, Froude.
-
-    Outputs in SI units (velocities m/s, flux m^2/s) and ``u_surface_over_sqrt_gd``.
-    An accelerating layer (no steady state) is a result: status "ok" with
-    ``state`` "accelerating" and NaN velocities.
-    """
-    from continuum.incline import solve_incline
-    from continuum.material import Material
+def _law(params: Mapping[str, Any]):
+    """The Jop or eq. (6) law of ``params``; a parameter of the other law is an error."""
     from continuum.rheology import ExponentialLaw, JopLaw
-    from continuum.thickness import ForterrePouliquen, NoThickness, PouliquenExponential
 
     given = params.get("_given", ())
     law_name = params["law"]
@@ -298,30 +294,57 @@ def incline_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Out
         msg = f"parameter(s) {stray} do not apply to law={law_name!r}, which takes {list(own)}"
         raise ValueError(msg)
     if law_name == "jop":
-        law = JopLaw(params["mu_s"], params["mu_2"], params["i0"])
-    else:
-        law = ExponentialLaw(params["mu_d"], params["dmu"], params["i_d"])
-    mat = Material(d=params["d"], rho_p=params["rho_p"], phi=params["phi"], g=params["g"])
+        return JopLaw(params["mu_s"], params["mu_2"], params["i0"])
+    return ExponentialLaw(params["mu_d"], params["dmu"], params["i_d"])
+
+
+def _material(params: Mapping[str, Any]):
+    from continuum.material import Material
+
+    return Material(d=params["d"], rho_p=params["rho_p"], phi=params["phi"], g=params["g"])
+
+
+def _thickness_law(params: Mapping[str, Any], *, kappa_alone: bool = True):
+    """The thickness law of ``params`` (None: no thickness dependence).
+
+    ``kappa_alone``: with thickness "none", kappa != 1 still gives NoThickness(kappa)
+    (incline); otherwise (fronts, where mu_s is its own parameter) it is an error.
+    """
+    from continuum.thickness import ForterrePouliquen, NoThickness, PouliquenExponential
+
+    given = params.get("_given", ())
     kind = params["thickness"]
     if kind == "none":
-        stray = [k for k in _THICK[:3] if k in given]
+        stray = [k for k in (_THICK if not kappa_alone else _THICK[:3]) if k in given]
         if stray:
             msg = f"parameter(s) {stray} need thickness='forterre' or 'pouliquen1999'"
             raise ValueError(msg)
-        thickness = None if params["kappa"] == 1.0 else NoThickness(kappa=params["kappa"])
-    else:
-        missing = [k for k in _THICK[:3] if not math.isfinite(params[k])]
-        if missing:
-            msg = f"thickness={kind!r} needs parameter(s) {missing}"
-            raise ValueError(msg)
-        cls = ForterrePouliquen if kind == "forterre" else PouliquenExponential
-        thickness = cls(
-            params["theta_1_deg"],
-            params["theta_2_deg"],
-            params["thickness_l"],
-            curve=params["curve"],
-            kappa=params["kappa"],
-        )
+        return None if params["kappa"] == 1.0 else NoThickness(kappa=params["kappa"])
+    missing = [k for k in _THICK[:3] if not math.isfinite(params[k])]
+    if missing:
+        msg = f"thickness={kind!r} needs parameter(s) {missing}"
+        raise ValueError(msg)
+    cls = ForterrePouliquen if kind == "forterre" else PouliquenExponential
+    return cls(
+        params["theta_1_deg"],
+        params["theta_2_deg"],
+        params["thickness_l"],
+        curve=params["curve"],
+        kappa=params["kappa"],
+    )
+
+
+def incline_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outputs:
+    """Steady uniform flow on an incline: state, I, surface and mean velocity, Froude.
+
+    Outputs in SI units (velocities m/s, flux m^2/s) and ``u_surface_over_sqrt_gd``.
+    An accelerating layer (no steady state) is a result: status "ok" with
+    ``state`` "accelerating" and NaN velocities.
+    """
+    from continuum.incline import solve_incline
+
+    law, mat = _law(params), _material(params)
+    thickness = _thickness_law(params)
     r = solve_incline(
         params["alpha_deg"],
         params["h"],
@@ -348,6 +371,366 @@ def incline_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Out
         "solver_status": r.status,
     }
     return {**out, "status": "ok", "reason": r.message}
+
+
+# --- continuum.shear -----------------------------------------------------------------
+
+_GRAVITY = {"off": False, "on": True}
+
+
+def _shear_params() -> tuple[Param, ...]:
+    # law and material parameters are those of continuum.incline (same defaults)
+    shared = {p.name: p for p in _incline_defaults()}
+    return (
+        Param("gap", "float", None, "gap D between the walls (m), > 0"),
+        Param("p_wall", "float", None, "normal stress P_w of the moving wall (Pa), > 0"),
+        Param(
+            "v_wall",
+            "float",
+            math.nan,
+            "imposed wall velocity V (m/s), >= 0; give exactly one of v_wall and tau",
+        ),
+        Param(
+            "tau",
+            "float",
+            math.nan,
+            "imposed shear stress (Pa), >= 0; give exactly one of v_wall and tau",
+        ),
+        Param(
+            "gravity",
+            "str",
+            "off",
+            "gravity across the gap: 'on' P = P_w + rho g (D - z) (the flow localises at "
+            "the moving wall), 'off' P = P_w (linear profile)",
+            tuple(_GRAVITY),
+        ),
+        *(shared[k] for k in ("law", *_JOP, *_EXP, "d", "rho_p", "phi", "g", "n_eff")),
+    )
+
+
+def shear_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outputs:
+    """Steady plane shear between rough walls (continuum.shear.solve_shear).
+
+    Outputs (SI): ``state`` (static, flowing, accelerating), ``driven`` (velocity or
+    stress), ``wall_velocity`` V (m/s) and ``shear_stress`` tau (Pa), the imposed one
+    and the computed one (output names differ from the parameters v_wall and tau so
+    that both can be swept), ``mu_wall`` = tau / P_w, ``I_wall`` at the moving wall,
+    the band thicknesses ``band_yield`` (where mu > mu_min) and ``band_90`` (u falls
+    from V to V/10), also over d,
+    ``z_yield``, ``gap_over_d``, ``p_wall_over_rho_g_d`` and the solver's
+    ``velocity_residual``, ``iterations``, ``tolerance``, ``solver_status``.
+    Accelerating (tau / P_w >= mu_max) is a result, status "ok": ``wall_velocity``,
+    ``I_wall`` and ``band_90`` are NaN and ``state`` says why. A Brent search that
+    finds no steady tau for an imposed V is "failed". Each point costs well under a
+    millisecond without gravity and a few with it (two-point output grid).
+    """
+    from continuum.shear import solve_shear
+
+    v, t = float(params["v_wall"]), float(params["tau"])
+    if math.isnan(v) == math.isnan(t):
+        got = "neither" if math.isnan(v) else "both"
+        msg = f"continuum.shear needs exactly one of v_wall (m/s) and tau (Pa); got {got}"
+        raise ValueError(msg)
+    law, mat = _law(params), _material(params)
+    gap = float(params["gap"])
+    try:
+        r = solve_shear(
+            law,
+            mat,
+            gap=gap,
+            p_wall=params["p_wall"],
+            v_wall=None if math.isnan(v) else v,
+            tau=None if math.isnan(t) else t,
+            gravity=_GRAVITY[params["gravity"]],
+            n_eff=params["n_eff"],
+            z=[0.0, gap] if math.isfinite(gap) and gap > 0.0 else None,  # scalars only
+        )
+    except RuntimeError as exc:  # Brent on V(tau) = V: no bracket or no convergence
+        return {"state": "no_steady_state", "status": "failed", "reason": str(exc)}
+    flowing = r.state != "accelerating"
+    rgd = mat.rho * mat.g * mat.d
+    out: Outputs = {
+        "state": r.state,
+        "driven": r.driven,
+        "wall_velocity": float(r.v_wall) if flowing else math.nan,
+        "shear_stress": float(r.tau),
+        "mu_wall": float(r.tau / r.p_wall),
+        "I_wall": float(r.I[-1]) if r.I is not None else math.nan,
+        "z_yield": float(r.z_yield),
+        "band_yield": float(r.band_yield),
+        "band_90": float(r.band_90) if flowing else math.nan,
+        "band_yield_over_d": float(r.band_yield / mat.d),
+        "band_90_over_d": float(r.band_90 / mat.d) if flowing else math.nan,
+        "gap_over_d": float(r.gap / mat.d),
+        "p_wall_over_rho_g_d": float(r.p_wall / rgd) if rgd > 0.0 else math.nan,
+        "velocity_residual": float(r.velocity_residual),
+        "iterations": int(r.iterations),
+        "tolerance": float(r.tolerance),
+        "solver_status": r.status,
+    }
+    reason = r.message
+    if not flowing:
+        reason += "; wall_velocity, I_wall and band_90 are NaN (no steady profile)"
+    if rgd <= 0.0:
+        reason += "; g = 0: p_wall_over_rho_g_d is NaN"
+    return {**out, "status": "ok", "reason": reason}
+
+
+# --- continuum.front -----------------------------------------------------------------
+
+_FRONT_LAW = ("mu_d", "dmu", "i_d", "mu_inf", "mu_s")
+_RIGID_ONLY = ("h_inf",)
+_ERODIBLE_ONLY = (
+    "bed",
+    "trigger",
+    "h_in",
+    "release_length",
+    "release_depth",
+    "erosion_speed",
+    "exchange",
+)
+
+
+def _front_params() -> tuple[Param, ...]:
+    thick = {p.name: p for p in _incline_defaults()}
+    return (
+        Param("scenario", "str", "rigid", "front scenario", ("rigid", "erodible")),
+        Param(
+            "alpha_deg",
+            "float",
+            math.degrees(math.atan(0.3)),
+            "incline angle (deg); rigid: mu_d(h_inf) < tan(alpha) < mu_inf, erodible: "
+            "mu_d(bed) < tan(alpha) < mu_s(bed)",
+        ),
+        Param(
+            "e",
+            "float",
+            0.0,
+            "restitution of the single grain giving the rheology; (e, f) = (0, 0) and "
+            "(0.5, 0.25) are tabulated (instant), others run core_grain.transitions (seconds)",
+        ),
+        Param("f", "float", 0.0, "contact friction of the single grain"),
+        *(
+            Param(k, "float", math.nan, f"override the grain's {k} (NaN: the grain's value)")
+            for k in _FRONT_LAW
+        ),
+        Param(
+            "thickness",
+            "str",
+            "none",
+            "thickness law mu_d(h), mu_s(h) (none: thresholds mu_d and mu_s)",
+            ("none", "forterre", "pouliquen1999"),
+        ),
+        *(thick[k] for k in _THICK),
+        Param(
+            "grain_diameter", "float", 5e-4, "grain diameter (m), converts h for the thickness law"
+        ),
+        Param("phi", "float", 0.6, "packing fraction of the flowing layer, in (0, 0.75]"),
+        Param("n_eff", "float", 1.0, "effective N of the quasi-local inertial number, >= 1"),
+        Param("pressure", "str", "modified", "pressure model", ("modified", "hydrostatic")),
+        Param("h_inf", "float", 2.0, "rigid: thickness of the fed uniform flow (d)"),
+        Param("bed", "float", 5.0, "erodible: thickness of the static layer (d), > 0"),
+        Param(
+            "trigger",
+            "str",
+            "feed",
+            "erodible: feed the uniform flow at x = 0, or release a surface patch at rest",
+            ("feed", "release"),
+        ),
+        Param("h_in", "float", 2.0, "erodible feed: thickness of the fed flow (d)"),
+        Param("release_length", "float", 20.0, "erodible release: patch length (d)"),
+        Param("release_depth", "float", 2.0, "erodible release: patch depth (d), in (0, bed]"),
+        Param("erosion_speed", "float", 1.0, "erodible: exchange velocity V_e (sqrt(g d)), >= 0"),
+        Param(
+            "exchange",
+            "str",
+            "stress",
+            "erodible: interface stress ratio, load-weighted or the bed slope alone (BCRE)",
+            ("stress", "slope"),
+        ),
+        Param(
+            "length",
+            "float",
+            100.0,
+            "domain length L (d); 100 with 200 cells keeps a point under ~1 s "
+            "(0.4-0.8 s measured), well below the ~5 s budget of a sweep point",
+        ),
+        Param(
+            "cells",
+            "int",
+            200,
+            "cells, >= 4; dx = L / cells <= 0.5 d resolves the front band 0.02-0.2 h_ref "
+            "(at dx = 1 d it is not resolved); the cost grows about as cells at fixed L",
+        ),
+        Param(
+            "t_end",
+            "float",
+            math.nan,
+            "end time (sqrt(d/g)); NaN: rigid 0.7 L / c (front near 0.8 L), erodible 0.75 L",
+        ),
+        Param("n_snapshots", "int", 41, "stored snapshots (the speed fit uses the last half)"),
+        Param("cfl", "float", 0.4, "Courant number, in (0, 0.5]"),
+        Param("order", "int", 2, "spatial order of the scheme, 1 or 2"),
+    )
+
+
+def _front_rheology(params: Mapping[str, Any]):
+    """FrontRheology of (e, f) with the overrides, as ``granflow front`` builds it."""
+    from continuum.fronts.model import FrontRheology, params_from_grain
+    from continuum.rheology import ExponentialLaw
+    from core_grain.params import GrainParams
+
+    base = params_from_grain(GrainParams(e=params["e"], f=params["f"]))
+    law = base.law
+    own = {
+        "mu_d": law.mu_d,
+        "dmu": law.dmu,
+        "i_d": law.i_d,
+        "mu_inf": base.mu_inf,
+        "mu_s": base.mu_s,
+    }
+    v = {k: own[k] if math.isnan(float(params[k])) else float(params[k]) for k in _FRONT_LAW}
+    return FrontRheology(
+        ExponentialLaw(v["mu_d"], v["dmu"], v["i_d"]),
+        v["mu_inf"],
+        _thickness_law(params, kappa_alone=False),
+        mu_s=v["mu_s"],
+        grain_diameter_m=params["grain_diameter"],
+    )
+
+
+def _slope_status(value: float, cells_missing: str) -> str:
+    return "measured" if math.isfinite(value) else cells_missing
+
+
+def front_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outputs:
+    """One avalanche-front scenario (continuum.fronts.scenarios), its measured front.
+
+    Units d, sqrt(g d), sqrt(d/g). Outputs: ``front_speed`` (and its standard error,
+    ``speed_status``), the free-surface slope at the front ``front_slope_deg`` (atan
+    of the thin-layer stress ratio; also ``_tan`` and ``_geometric_deg``, with
+    ``front_slope_status``), the interface slope likewise (``interface_slope_*``),
+    their drifts over the last quarter of the snapshots, ``measure_status``
+    (complete, partial, no_speed) and ``measure_message``, ``mass_error``,
+    ``min_h``, ``steps``, ``retries``, ``t_final``, ``dx``, the rheology used
+    (``used_mu_d``, ``used_mu_inf``, ``used_mu_s``, after the overrides) and the angles
+    ``atan_mu_d_deg``, ``atan_mu_inf_deg``, ``mu_d_layer`` (mu_d of h_inf or of the bed) and, rigid
+    only, the travelling wave's ``wave_speed`` and ``shape_error`` (``wave_status``).
+    A slope that is not measured is NaN and its status says why. A run that stops
+    before t_end (or a travelling wave that fails) is "failed".
+    """
+    from continuum.fronts.scenarios import erodible_front, rigid_front
+    from continuum.fronts.scheme import SchemeOptions
+
+    given = params.get("_given", ())
+    scenario = params["scenario"]
+    stray = [k for k in (_ERODIBLE_ONLY if scenario == "rigid" else _RIGID_ONLY) if k in given]
+    if params["trigger"] == "feed":
+        stray += [k for k in ("release_length", "release_depth") if k in given]
+    else:
+        stray += [k for k in ("h_in",) if k in given]
+    if stray:
+        msg = f"parameter(s) {stray} do not apply to scenario={scenario!r}"
+        if scenario == "erodible":
+            msg += f" with trigger={params['trigger']!r}"
+        raise ValueError(msg)
+    rheology = _front_rheology(params)
+    opts = SchemeOptions(cfl=params["cfl"], order=params["order"])
+    length, t_end = float(params["length"]), float(params["t_end"])
+    common = {
+        "alpha_deg": params["alpha_deg"],
+        "length": length,
+        "cells": params["cells"],
+        "options": opts,
+        "n_snapshots": params["n_snapshots"],
+        "phi": params["phi"],
+        "n_eff": params["n_eff"],
+        "pressure": params["pressure"],
+    }
+    if scenario == "rigid":
+        res = rigid_front(
+            rheology, h_inf=params["h_inf"], t_end=None if math.isnan(t_end) else t_end, **common
+        )
+        layer = float(params["h_inf"])
+    else:
+        res = erodible_front(
+            rheology,
+            bed=params["bed"],
+            trigger=params["trigger"],
+            h_in=params["h_in"],
+            release_length=params["release_length"],
+            release_depth=params["release_depth"],
+            erosion_speed=params["erosion_speed"],
+            exchange=params["exchange"],
+            t_end=0.75 * length if math.isnan(t_end) else t_end,
+            **common,
+        )
+        layer = float(params["bed"])
+    m, run = res.measurement, res.run
+    mu_d_layer = float(rheology.mu_d(np.array([layer]))[0])
+    band = f"{m.band[0]:g}-{m.band[1]:g} h_ref"
+    no_interface = (
+        "no_interface: rigid incline"
+        if scenario == "rigid"
+        else "no_interface: no eroded wedge behind the front"
+    )
+    if res.wave is None:
+        wave_speed, shape_err = math.nan, math.nan
+        wave_status = "none: the erodible scenario has no travelling-wave reference"
+    else:
+        wave_speed, shape_err = float(res.wave.c), float(res.shape_error)
+        wave_status = "ok" if res.wave.status == 0 else f"failed: {res.wave.message}"
+        if wave_status == "ok" and not math.isfinite(shape_err):
+            wave_status = "ok; shape_error not measured (no front inside the domain)"
+    out: Outputs = {
+        "solver_status": "completed" if run.status == 0 else "failed",
+        "front_position": float(m.x_front[-1]),
+        "front_speed": float(m.front_speed),
+        "front_speed_stderr": float(m.front_speed_stderr),
+        "speed_status": "measured" if math.isfinite(m.front_speed) else "no_speed",
+        "front_slope_deg": float(m.front_slope_deg),
+        "front_slope_tan": float(m.front_slope_tan),
+        "front_slope_geometric_deg": float(m.front_slope_geometric_deg),
+        "front_slope_status": _slope_status(
+            m.front_slope_tan, f"not_resolved: fewer than 3 cells in the band {band}"
+        ),
+        "interface_slope_deg": float(m.interface_slope_deg),
+        "interface_slope_tan": float(m.interface_slope_tan),
+        "interface_slope_geometric_deg": float(m.interface_slope_geometric_deg),
+        "interface_slope_status": _slope_status(m.interface_slope_tan, no_interface),
+        "front_slope_drift_deg": float(m.slope_drift_deg[0]),
+        "interface_slope_drift_deg": float(m.slope_drift_deg[1]),
+        "measure_status": {0: "complete", 1: "partial", 2: "no_speed"}.get(m.status, "unknown"),
+        "measure_message": m.message,
+        "mass_error": float(run.mass_error),
+        "min_h": float(run.min_h),
+        "steps": int(run.steps),
+        "retries": int(run.retries),
+        "t_final": float(res.setup["t_end"]),
+        "dx": float(res.setup["dx"]),
+        "used_mu_d": float(rheology.law.mu_min),
+        "used_mu_inf": float(rheology.mu_inf),
+        "used_mu_s": float(rheology.mu_s_of(np.array([1.0]))[0]),
+        "atan_mu_d_deg": math.degrees(math.atan(rheology.law.mu_min)),
+        "atan_mu_inf_deg": math.degrees(math.atan(rheology.mu_inf)),
+        "mu_d_layer": mu_d_layer,
+        "atan_mu_d_layer_deg": math.degrees(math.atan(mu_d_layer)),
+        "wave_speed": wave_speed,
+        "shape_error": shape_err,
+        "wave_status": wave_status,
+    }
+    notes = [f"{res.message}; measurement: {m.message}"]
+    for name, slope, drift in (
+        ("front", m.front_slope_tan, m.slope_drift_deg[0]),
+        ("interface", m.interface_slope_tan, m.slope_drift_deg[1]),
+    ):
+        if math.isfinite(slope) and not math.isfinite(drift):
+            notes.append(
+                f"{name}_slope_drift_deg is NaN: the slope was not measured a quarter of "
+                "the snapshots earlier"
+            )
+    status = "ok" if res.status == 0 else "failed"
+    return {**out, "status": status, "reason": "; ".join(notes)}
 
 
 REGISTRY: dict[str, Computation] = {}
@@ -415,6 +798,25 @@ register(
         _incline_defaults(),
         "steady inclined-plane flow with a mu(I) law (continuum.incline.solve_incline)",
         modules=("continuum.incline",),
+    )
+)
+
+register(
+    Computation(
+        "continuum.shear",
+        shear_task,
+        _shear_params(),
+        "steady plane shear between rough walls, shear band (continuum.shear.solve_shear)",
+        modules=("continuum.shear",),
+    )
+)
+register(
+    Computation(
+        "continuum.front",
+        front_task,
+        _front_params(),
+        "avalanche front on a rigid or erodible incline: speed, slopes (continuum.fronts)",
+        modules=("continuum.fronts.scenarios",),
     )
 )
 
