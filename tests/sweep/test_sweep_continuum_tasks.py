@@ -86,7 +86,7 @@ def test_shear_without_gravity_is_the_closed_form(tmp_path):
 def test_shear_with_gravity_localises_and_the_band_grows_with_p_wall(tmp_path):
     """P = P_w + rho g (D - z): band at the moving wall, thicker under more confinement."""
     gap = 0.02  # 40 d
-    pw = [RHO_G_D * x for x in (1.0, 3.0, 10.0, 30.0)]
+    pw = [RHO_G_D * x for x in (10.0, 30.0, 100.0, 300.0)]  # I_wall < 0.25: dense flow
     summary, ds = _sweep(
         tmp_path,
         "shear_g",
@@ -100,11 +100,12 @@ def test_shear_with_gravity_localises_and_the_band_grows_with_p_wall(tmp_path):
     assert np.all(np.diff(b9) > 0)
     assert np.all(b9 < by)
     assert np.all(by < gap)  # localised: the grains at the fixed wall are at rest
-    assert by[0] < 0.2 * gap  # 1 rho g d of confinement: a band of a few d in 40 d
+    assert by[0] < 0.1 * gap  # 10 rho g d of confinement: a band of a few d in 40 d
+    assert np.all(ds.I_wall.values < 0.25)
     # mu at the moving wall is above mu_s (flowing) and below mu_2 (steady)
     assert np.all((ds.mu_wall.values > LAW.mu_s) & (ds.mu_wall.values < LAW.mu_2))
     assert np.all(ds.velocity_residual.values < 1e-10)
-    np.testing.assert_allclose(ds.p_wall_over_rho_g_d.values, [1.0, 3.0, 10.0, 30.0], rtol=1e-14)
+    np.testing.assert_allclose(ds.p_wall_over_rho_g_d.values, [10, 30, 100, 300], rtol=1e-14)
 
 
 def test_shear_with_gravity_against_an_independent_integral(tmp_path):
