@@ -2,10 +2,11 @@
 
 Examples::
 
-    granflow sweep phase.toml                      # all cores, results in phase.sweep/
-    granflow sweep phase.toml --workers 2 --resume # continue a killed run
-    granflow sweep phase.toml --scheduler tcp://10.0.0.1:8786   # on a Dask cluster
-    granflow sweep phase.toml --status             # points done/failed/pending so far
+    # all cores, results in liquid_branch.sweep/ (in the working directory)
+    granflow sweep docs/sweep_examples/liquid_branch.toml
+    granflow sweep docs/sweep_examples/liquid_branch.toml --workers 2 --resume   # after a kill
+    granflow sweep docs/sweep_examples/liquid_branch.toml --scheduler tcp://HOST:8786   # Dask
+    granflow sweep docs/sweep_examples/liquid_branch.toml --status   # done/failed/pending
     granflow sweep --list                          # computations and their parameters
 
 Exit status: 0 when every point has a record (some may have failed: see the

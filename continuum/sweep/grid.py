@@ -1,6 +1,6 @@
 """A sweep file: which computation, its fixed parameters and the swept axes (TOML).
 
-Example (``phase.toml``)::
+Example (a file ``my_sweep.toml``; more in ``docs/sweep_examples/``)::
 
     computation = "grain.liquid_state"   # a name from continuum.sweep.tasks
     description = "liquid branch over mu and e"   # optional, free text
