@@ -246,21 +246,7 @@ def write(result: PhaseDiagram, outdir: str | Path, fmt: str = "png") -> list[Pa
     files.append(path)
     # Figures
     mu_max = result.params["mu_max"]
-    fig, (ax_v, ax_phi) = plt.subplots(1, 2, figsize=(14.0, 5.4), layout="constrained")
-    plotting.plot_phase_diagram_v(
-        result.branches, ax_v, result.transitions, result.grain, mu_max=mu_max
-    )
-    plotting.plot_phase_diagram_phi(
-        result.branches, ax_phi, result.transitions, result.grain, mu_max=mu_max
-    )
-    p = result.grain
-    fig.suptitle(
-        f"Phase diagram of one grain (seed fig. 2): e = {p.e:g}, f = {p.f:g}, "
-        f"j = {p.j:g}, λ = {p.lam:g}",
-        fontsize=14,
-    )
-    ax_v.set_title("(a)", loc="left", fontsize=13)
-    ax_phi.set_title("(b)", loc="left", fontsize=13)
+    fig = plotting.plot_fig2(result.branches, result.transitions, result.grain, mu_max=mu_max)
     files.append(plotting.save_figure(fig, out / f"phase_diagram.{fmt}"))
     n = len(result.trajectories)
     if n:
