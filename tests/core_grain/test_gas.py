@@ -103,7 +103,7 @@ def test_bad_input_is_named():
 
 @pytest.mark.slow
 def test_mu_g_at_full_ensemble():
-    # the case friction_fig4 at full resolution (e = f = 0, M = 200, seed 1): mu_g = 0.2568
+    # the case friction_fig4 at full resolution (e = f = 0, M = 200, seed 1): mu_g = 0.2598
     sw = gas_sweep(0.0, 0.0, np.linspace(0.4, 1.0, 7), ensemble=200, seed=1)
     assert sw.n_fit == 7
     assert 0.25 < sw.mu_g < 0.265
