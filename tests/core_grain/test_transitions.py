@@ -110,7 +110,7 @@ def _lammps(name):
 
 
 def test_against_lammps_e05_f025_sphere():
-    """LAMMPS soft spheres (j = 1/10, e = 0.5, f = 0.25): liquid from 0.13 to 0.35."""
+    """LAMMPS soft spheres (j = 1/10, e = 0.5, f = 0.25): liquid from 0.13 to 0.37."""
     rows = _lammps("v_vs_mu_e0.5_f0.25_rest_push.csv")
     liquid = [float(r["mu"]) for r in rows if r["state"] == "liquid"]
     t = transitions(GrainParams(e=0.5, f=0.25, j=0.1), tol_mu=1e-5, n_fit=4)
@@ -120,8 +120,8 @@ def test_against_lammps_e05_f025_sphere():
     v_top = float(next(r["v_mean"] for r in rows if float(r["mu"]) == max(liquid)))
     # the state at mu_inf is irregular: compare within 5 % plus three standard errors
     assert abs(t.I_inf - v_top) < 0.05 * v_top + 3 * t.I_inf_err
-    # liquid velocities: the hard-sphere model is 3-10 % slower than the soft spheres,
-    # the gap growing towards mu_d (docs/core_grain.md)
+    # liquid velocities within 11 %: the hard-sphere model is 3-10 % slower for
+    # 0.15 <= mu <= 0.29, 7.6 % faster at 0.30, within 5 % above (docs/core_grain.md)
     p = GrainParams(e=0.5, f=0.25, j=0.1)
     for r in rows:
         mu = float(r["mu"])
