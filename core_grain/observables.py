@@ -87,10 +87,12 @@ def coarse_velocity(traj: Trajectory, t, xtol: float = 1e-12) -> CoarseVelocity:
     good = gap(lo, tc) < 0.0  # gap(hi) >= 0 by construction
     idx, tc, lo, hi = idx[good], tc[good], lo[good], hi[good]
     while True:
-        wide = np.flatnonzero(hi - lo > xtol)
+        mid = 0.5 * (lo + hi)
+        # stop at xtol, or where lo and hi are adjacent floats (a large tau, or xtol = 0)
+        wide = np.flatnonzero((hi - lo > xtol) & (mid > lo) & (mid < hi))
         if wide.size == 0:
             break
-        mid = 0.5 * (lo[wide] + hi[wide])
+        mid = mid[wide]
         up = gap(mid, tc[wide]) >= 0.0
         hi[wide[up]] = mid[up]
         lo[wide[~up]] = mid[~up]

@@ -41,3 +41,12 @@ def test_vectorised_roots_equal_brent_within_the_tolerance(kw):
     if tr.status == "trapped":  # at rest for good at the end: v = 0 there, defined
         assert a.defined[-2]
         assert a.v[-2] == 0.0
+
+
+def test_bisection_ends_at_adjacent_floats_when_xtol_cannot_be_met():
+    # xtol = 0 cannot be met by halving; the search stops where lo and hi are adjacent
+    p = GrainParams(mu=0.4)
+    tr = simulate(p, 0.0, 60.0, 2.0, 0.0, 0.0, t_end=10.0)
+    t = np.linspace(1.0, 9.0, 41)
+    cv = ob.coarse_velocity(tr, t, xtol=0.0)
+    np.testing.assert_allclose(cv.v, 2.0 + 0.4 * t, rtol=1e-12)
