@@ -19,11 +19,11 @@ from pathlib import Path
 
 from _report import standalone, table
 
-from continuum import case_runner as cr
+from granflow import case_runner as cr
 
 TITLE = "Teaching cases"
 QUICK_CASES = ("phase_diagram", "rheology_fit")
-GRANFLOW = [sys.executable, "-c", "import sys; from continuum.cli import main; sys.exit(main())"]
+GRANFLOW = [sys.executable, "-c", "import sys; from granflow.cli import main; sys.exit(main())"]
 
 
 def measure(quick: bool = False) -> dict:

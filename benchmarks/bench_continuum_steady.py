@@ -17,10 +17,10 @@ import math
 import numpy as np
 from _report import best, ms, standalone, table
 
-from continuum.incline import flow_rule, incline_closed_form, solve_incline, threshold_curves
+from continuum.flows.incline import flow_rule, incline_closed_form, solve_incline, threshold_curves
+from continuum.flows.shear import solve_shear
+from continuum.laws.thickness import ForterrePouliquen, PouliquenExponential, TabulatedThickness
 from continuum.material import GLASS_BEADS, JOP_GLASS_BEADS
-from continuum.shear import solve_shear
-from continuum.thickness import ForterrePouliquen, PouliquenExponential, TabulatedThickness
 
 TITLE = "Steady continuum flows"
 

@@ -1,11 +1,11 @@
-"""Benchmark of the transient FiPy solvers (continuum.transient), issues 4 and 7.
+"""Benchmark of the transient FiPy solvers (continuum.flows.transient), issues 4 and 7.
 
 Measures, in one run:
 
 * the start-up from rest to the steady state of a 20 d layer on 200 cells (target
   < 10 s), with its step, Newton and FiPy-solve counts, against two baselines measured
   here: one FiPy assembly + solve of the same linear system, and the steady solver
-  (continuum.incline) on the same grid;
+  (continuum.flows.incline) on the same grid;
 * a cProfile of that run, grouped into FiPy matrix assembly, the FiPy linear solve,
   the NumPy residuals (line search included) and the LU of the chord steps;
 * the convergence table and the cost growth with the number of cells: L2 error against
@@ -27,9 +27,9 @@ import time
 import numpy as np
 from _report import best, ms, sec, standalone, table
 
-from continuum.incline import incline_closed_form, solve_incline
+from continuum.flows.incline import incline_closed_form, solve_incline
+from continuum.flows.transient import solve_incline_transient, solve_shear_transient
 from continuum.material import EXPONENTIAL_ILLUSTRATIVE, JOP_GLASS_BEADS, Material
-from continuum.transient import solve_incline_transient, solve_shear_transient
 
 TITLE = "Transient continuum flows"
 
@@ -109,8 +109,8 @@ def _profile(n: int) -> dict:
         "total_s": float(st.total_tt),
         "fipy_term_solve_s": cum("fipy/terms/term.py", "solve"),
         "fipy_assembly_s": cum("fipy/terms/term.py", "_prepareLinearSystem"),
-        "residual_s": cum("continuum/transient.py", "residual"),
-        "chord_lu_s": cum("continuum/transient.py", "_factorise"),
+        "residual_s": cum("continuum/flows/transient.py", "residual"),
+        "chord_lu_s": cum("continuum/flows/transient.py", "_factorise"),
     }
 
 

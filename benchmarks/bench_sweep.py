@@ -36,9 +36,9 @@ import numpy as np
 import xarray as xr
 from _report import ms, sec, standalone, table
 
-from continuum.sweep.grid import parse_sweep
-from continuum.sweep.runner import run_sweep
-from continuum.sweep.tasks import run_point
+from granflow.sweep.grid import parse_sweep
+from granflow.sweep.runner import run_sweep
+from granflow.sweep.tasks import run_point
 
 TITLE = "Sweeps"
 

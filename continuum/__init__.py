@@ -1,5 +1,5 @@
 """Continuum granular flows with the single-grain rheology (Andreotti 2007, EPL 79, 34001)."""
 
-from continuum.rheology import ExponentialLaw, FrictionLaw, JopLaw, inertial_number
+from continuum.laws.rheology import ExponentialLaw, FrictionLaw, JopLaw, inertial_number
 
 __all__ = ["ExponentialLaw", "FrictionLaw", "JopLaw", "inertial_number"]

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-from continuum.rheology import ExponentialLaw, JopLaw
+from continuum.laws.rheology import ExponentialLaw, JopLaw
 from core_grain.params import check_finite as _finite
 
 

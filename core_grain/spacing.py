@@ -10,7 +10,7 @@ line grains (1 <= lam < 2) changes the depth of the hollows,
 
 and mu_d(lam) is the lower end of the liquid branch at fixed (e, f, j). The ratio
 kappa = mu_d / mu_s is what the continuum thickness laws use to set mu_d(h) from
-mu_s(h) (:class:`continuum.thickness`, ``kappa``).
+mu_s(h) (:class:`continuum.laws.thickness`, ``kappa``).
 
 mu_d is found by scanning mu upward over (0, mu_s) for the first stable period-one
 liquid orbit reached from a push out of the hollow, then bisecting the lower end of the

@@ -12,11 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
-from continuum.chute_data import compare_chute, load_chute_profile
-from continuum.fitting import fit_law
-from continuum.incline import flow_rule, solve_incline, threshold_curves
+from continuum.flows.incline import flow_rule, solve_incline, threshold_curves
+from continuum.flows.shear import band_thickness_curve, solve_shear
+from continuum.laws.fitting import fit_law
+from continuum.laws.thickness import ForterrePouliquen
 from continuum.material import GLASS_BEADS, JOP_GLASS_BEADS
-from continuum.plotting_flows import (
+from granflow.io.chute_data import compare_chute, load_chute_profile
+from granflow.plotting.flows import (
     plot_band_curve,
     plot_chute_comparison,
     plot_hstop,
@@ -24,8 +26,6 @@ from continuum.plotting_flows import (
     plot_shear,
     save_figure,
 )
-from continuum.shear import band_thickness_curve, solve_shear
-from continuum.thickness import ForterrePouliquen
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "figures"

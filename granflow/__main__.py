@@ -1,5 +1,5 @@
 import sys
 
-from continuum.cli import main
+from granflow.cli import main
 
 sys.exit(main())

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from scipy.optimize import brentq
 
-from continuum import case_runner as cr
+from granflow import case_runner as cr
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES_DIR = ROOT / "cases"

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from continuum import case_runner as cr
+from granflow import case_runner as cr
 
 CASES_DIR = Path(__file__).resolve().parents[1] / "cases"
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from continuum.cli import build_parser, main
+from granflow.cli import build_parser, main
 
 REPO = Path(__file__).resolve().parents[1]
 

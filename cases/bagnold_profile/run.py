@@ -3,8 +3,8 @@
 Steady uniform layer on a rough incline with a local mu(I) law. The seed's pressure
 P = rho g (h - z + d) cos(alpha) carries the weight of the surface grain layer; the
 hydrostatic (Bagnold) pressure P = rho g (h - z) cos(alpha) does not. Both profiles come
-from continuum.incline.solve_incline and are compared with the closed form for uniform I
-(continuum.incline.incline_closed_form); a sweep in h/d shows the correction fading as
+from continuum.flows.incline.solve_incline and are compared with the closed form for uniform I
+(continuum.flows.incline.incline_closed_form); a sweep in h/d shows the correction fading as
 (3/2) d/h. About a second at either resolution.
 
 Run: granflow case run bagnold_profile [--fast] [--set alpha_deg=28]
@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from continuum.case_runner import Parameter
-from continuum.incline import InclineResult, incline_closed_form, solve_incline
+from continuum.flows.incline import InclineResult, incline_closed_form, solve_incline
+from continuum.laws.rheology import ExponentialLaw, JopLaw
 from continuum.material import Material
-from continuum.rheology import ExponentialLaw, JopLaw
+from granflow.case_runner import Parameter
 
 PRESSURES = ("modified", "hydrostatic")
 
@@ -190,7 +190,7 @@ def write(result: BagnoldProfiles, outdir: str | Path, fmt: str = "png") -> list
     """profiles.csv, correction_sweep.csv and bagnold_profile (figures as png, svg or pdf)."""
     import matplotlib.pyplot as plt
 
-    from continuum.plotting_flows import save_figure
+    from granflow.plotting.flows import save_figure
 
     out = Path(outdir)
     m = result.material
@@ -303,6 +303,6 @@ def report(result: BagnoldProfiles) -> dict[str, Any]:
 if __name__ == "__main__":
     import sys
 
-    from continuum.cli import main
+    from granflow.cli import main
 
     sys.exit(main(["case", "run", "bagnold_profile", *sys.argv[1:]]))

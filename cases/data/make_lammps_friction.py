@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from continuum.io_data import FrictionData, write_friction_data
+from granflow.io.friction_data import FrictionData, write_friction_data
 
 ROOT = Path(__file__).resolve().parents[2]
 SOURCE_DIR = ROOT / "tests" / "data" / "lammps"

@@ -20,11 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from continuum.case_runner import Parameter
-from continuum.grain_law import GrainLawReport, exponential_law_from_grain
-from continuum.rheology import ExponentialLaw
+from continuum.laws.from_grain import GrainLawReport, exponential_law_from_grain
+from continuum.laws.rheology import ExponentialLaw
 from core_grain.friction import Collapse, Transient, collapse, transients
 from core_grain.gas import GasSweep, gas_sweep
+from granflow.case_runner import Parameter
 
 _POS = {"lo": 0.0, "lo_open": True}
 PARAMETERS = {
@@ -158,7 +158,7 @@ def _fmt(x: Any) -> Any:
 
 def write(result: FrictionFig4, outdir: str | Path) -> list[Path]:
     """steady.csv, transients.csv, gas.csv, fig4a.png and fig4b.png."""
-    from core_grain.plotting_rheology import save_friction, save_gas
+    from granflow.plotting.grain_rheology import save_friction, save_gas
 
     out = Path(outdir)
     files = []
@@ -257,6 +257,6 @@ def _finite(v: Any) -> Any:
 if __name__ == "__main__":
     import sys
 
-    from continuum.cli import main
+    from granflow.cli import main
 
     sys.exit(main(["case", "run", "friction_fig4", *sys.argv[1:]]))

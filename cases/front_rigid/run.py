@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 
-from continuum.case_runner import Parameter
 from continuum.fronts.model import FrontRheology, params_from_grain
 from continuum.fronts.scenarios import ScenarioResult, rigid_front
 from core_grain.params import GrainParams
+from granflow.case_runner import Parameter
 
 # Parameters (values and [fast] overrides in case.toml)
 PARAMETERS = {
@@ -147,8 +147,8 @@ def write(result: RigidFronts, outdir: str | Path, fmt: str = "png") -> list[Pat
 
     import matplotlib.pyplot as plt
 
-    from continuum.cli_fronts import write_csv
-    from continuum.plotting_fronts import front_figure, save_figure
+    from granflow.cli.fronts import write_csv
+    from granflow.plotting.fronts import front_figure, save_figure
 
     out = Path(outdir)
     files = [write_csv(result.finest, out / "front.csv")]
@@ -220,6 +220,6 @@ def report(result: RigidFronts) -> dict[str, Any]:
 if __name__ == "__main__":
     import sys
 
-    from continuum.cli import main
+    from granflow.cli import main
 
     sys.exit(main(["case", "run", "front_rigid", *sys.argv[1:]]))

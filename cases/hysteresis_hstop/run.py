@@ -2,9 +2,9 @@
 
 A layer at rest starts to flow only above mu_s(h); a flowing layer stops only below
 mu_d(h) = kappa mu_s(h). The case draws h_start(alpha) and h_stop(alpha)
-(continuum.incline.threshold_curves), the flow rule Fr against h / h_stop(alpha)
-(continuum.incline.flow_rule, Pouliquen 1999) for the Jop law, and a FiPy run
-(continuum.transient.solve_incline_transient with a SlopeRamp) in which the slope rises
+(continuum.flows.incline.threshold_curves), the flow rule Fr against h / h_stop(alpha)
+(continuum.flows.incline.flow_rule, Pouliquen 1999) for the Jop law, and a FiPy run
+(continuum.flows.transient.solve_incline_transient with a SlopeRamp) in which the slope rises
 slowly and falls again, tracing the hysteresis loop. About 6 s at full resolution, 2 s
 with --fast (measured: BENCHMARKS.md, "Teaching cases").
 
@@ -22,8 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from continuum.case_runner import Parameter
-from continuum.incline import (
+from continuum.flows.incline import (
     FlowRule,
     ThresholdCurves,
     flow_rule,
@@ -31,15 +30,16 @@ from continuum.incline import (
     solve_incline,
     threshold_curves,
 )
-from continuum.material import Material
-from continuum.rheology import JopLaw
-from continuum.thickness import ForterrePouliquen
-from continuum.transient import (
+from continuum.flows.transient import (
     SlopeRamp,
     TransientOptions,
     TransientResult,
     solve_incline_transient,
 )
+from continuum.laws.rheology import JopLaw
+from continuum.laws.thickness import ForterrePouliquen
+from continuum.material import Material
+from granflow.case_runner import Parameter
 
 _ANGLE = (0.0, 90.0, True, True)
 # Parameters (values and [fast] overrides in case.toml)
@@ -321,8 +321,8 @@ def write(result: Hysteresis, outdir: str | Path, fmt: str = "png") -> list[Path
     """thresholds.csv, flow_rule.csv, ramp.csv and hysteresis (figures as png, svg or pdf)."""
     import matplotlib.pyplot as plt
 
-    from continuum.plotting_flows import plot_flow_rule, plot_thresholds, save_figure
-    from continuum.plotting_transient import plot_hysteresis_loop
+    from granflow.plotting.flows import plot_flow_rule, plot_thresholds, save_figure
+    from granflow.plotting.transient import plot_hysteresis_loop
 
     out, m = Path(outdir), result.material
     files = []
@@ -432,6 +432,6 @@ def report(result: Hysteresis) -> dict[str, Any]:
 if __name__ == "__main__":
     import sys
 
-    from continuum.cli import main
+    from granflow.cli import main
 
     sys.exit(main(["case", "run", "hysteresis_hstop", *sys.argv[1:]]))

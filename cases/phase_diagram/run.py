@@ -22,12 +22,12 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from continuum.case_runner import Parameter
 from core_grain.integrator import Trajectory, simulate
 from core_grain.orbits import PeriodicOrbit, push_state
 from core_grain.params import GrainParams
 from core_grain.sweeps import branches
 from core_grain.transitions import Transitions, transitions
+from granflow.case_runner import Parameter
 
 # Parameters (values and [fast] overrides in case.toml)
 PARAMETERS = {
@@ -204,7 +204,7 @@ def write(result: PhaseDiagram, outdir: str | Path, fmt: str = "png") -> list[Pa
     """branches.csv, transitions.csv, trajectories.csv and figs. 2 and 1b (png, svg or pdf)."""
     import matplotlib.pyplot as plt
 
-    from core_grain import plotting
+    from granflow.plotting import grain as plotting
 
     out = Path(outdir)
     files = []
@@ -336,6 +336,6 @@ def report(result: PhaseDiagram) -> dict[str, Any]:
 if __name__ == "__main__":
     import sys
 
-    from continuum.cli import main
+    from granflow.cli import main
 
     sys.exit(main(["case", "run", "phase_diagram", *sys.argv[1:]]))

@@ -5,7 +5,7 @@ Without gravity the pressure, hence I, is uniform and the profile is linear. Wit
 gravity across the gap the pressure grows away from the moving wall, mu = tau / P falls,
 and below the height where mu reaches the law's threshold the grains are at rest: the
 flow localises in a band whose thickness grows with P_w / (rho g d). Steady solutions of
-continuum.shear.solve_shear and band_thickness_curve. About 1.5 s at full
+continuum.flows.shear.solve_shear and band_thickness_curve. About 1.5 s at full
 resolution and 1.2 s with --fast (measured: BENCHMARKS.md, "Teaching cases").
 
 Run: granflow case run plane_shear [--fast] [--set v_wall=0.5]
@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 
-from continuum.case_runner import Parameter
+from continuum.flows.shear import BandCurve, ShearResult, band_thickness_curve, solve_shear
+from continuum.laws.rheology import JopLaw
 from continuum.material import Material
-from continuum.rheology import JopLaw
-from continuum.shear import BandCurve, ShearResult, band_thickness_curve, solve_shear
+from granflow.case_runner import Parameter
 
 # Parameters (values and [fast] overrides in case.toml)
 PARAMETERS = {
@@ -154,7 +154,7 @@ def write(result: PlaneShear, outdir: str | Path, fmt: str = "png") -> list[Path
     """profiles.csv, band_thickness.csv and plane_shear (figures as png, svg or pdf)."""
     import matplotlib.pyplot as plt
 
-    from continuum.plotting_flows import plot_band_curve, save_figure
+    from granflow.plotting.flows import plot_band_curve, save_figure
 
     out, m = Path(outdir), result.material
     files = []
@@ -245,6 +245,6 @@ def report(result: PlaneShear) -> dict[str, Any]:
 if __name__ == "__main__":
     import sys
 
-    from continuum.cli import main
+    from granflow.cli import main
 
     sys.exit(main(["case", "run", "plane_shear", *sys.argv[1:]]))

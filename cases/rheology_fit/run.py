@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from continuum.fitting import FitResult, fit_law
-from continuum.io_data import FrictionData, load_friction_data
+from continuum.laws.fitting import FitResult, fit_law
+from granflow.io.friction_data import FrictionData, load_friction_data
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "data"
 
@@ -91,7 +91,7 @@ def plot(result: RheologyFit) -> Figure:
     """Fig. 5a for the LAMMPS flows: (a) all bins, (b) the bulk, with both laws."""
     import matplotlib.pyplot as plt
 
-    from continuum.plotting_rheology import plot_fits
+    from granflow.plotting.rheology import plot_fits
 
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.4), sharey=True, layout="constrained")
     plot_fits(

@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from continuum.case_runner import Parameter
 from core_grain.spacing import SpacingSweep, spacing_sweep
+from granflow.case_runner import Parameter
 
 PARAMETERS = {
     "e": Parameter("float", "1", "normal restitution coefficient", lo=0.0, hi=1.0),
@@ -127,7 +127,7 @@ def _fmt(x: Any) -> Any:
 
 def write(result: SpacingFig6a, outdir: str | Path) -> list[Path]:
     """spacing.csv and fig6a.png."""
-    from core_grain.plotting_rheology import save_spacing
+    from granflow.plotting.grain_rheology import save_spacing
 
     out = Path(outdir)
     path = out / "spacing.csv"
@@ -174,6 +174,6 @@ def report(result: SpacingFig6a) -> dict[str, Any]:
 if __name__ == "__main__":
     import sys
 
-    from continuum.cli import main
+    from granflow.cli import main
 
     sys.exit(main(["case", "run", "spacing_fig6a", *sys.argv[1:]]))

@@ -22,10 +22,10 @@ from typing import Any
 
 import numpy as np
 
-from continuum.case_runner import Parameter
 from core_grain.params import GrainParams
 from core_grain.sweeps import transitions_many, triple_point
 from core_grain.transitions import Transitions
+from granflow.case_runner import Parameter
 
 # Parameters (values and [fast] overrides in case.toml)
 PARAMETERS = {
@@ -193,7 +193,7 @@ def _write_sweep(path: Path, sweep: list[Transitions]) -> Path:
 
 def write(result: Fig3, outdir: str | Path, fmt: str = "png") -> list[Path]:
     """transitions_f.csv, transitions_e.csv and fig. 3 (transitions.png, .svg or .pdf)."""
-    from core_grain import plotting
+    from granflow.plotting import grain as plotting
 
     out = Path(outdir)
     files = [
@@ -247,6 +247,6 @@ def report(result: Fig3) -> dict[str, Any]:
 if __name__ == "__main__":
     import sys
 
-    from continuum.cli import main
+    from granflow.cli import main
 
     sys.exit(main(["case", "run", "transitions_fig3", *sys.argv[1:]]))

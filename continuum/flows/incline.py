@@ -44,9 +44,9 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from continuum.laws.rheology import FrictionLaw
+from continuum.laws.thickness import AnyThickness, bind_thickness, law_at_thickness
 from continuum.material import GLASS_BEADS, Material
-from continuum.rheology import FrictionLaw
-from continuum.thickness import AnyThickness, bind_thickness, law_at_thickness
 
 PressureModel = Literal["modified", "hydrostatic"]
 State = Literal["static", "flowing", "accelerating"]

@@ -38,9 +38,9 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from continuum.incline import _check_grid, _check_n_eff, _check_positive
+from continuum.flows.incline import _check_grid, _check_n_eff, _check_positive
+from continuum.laws.rheology import FrictionLaw
 from continuum.material import GLASS_BEADS, Material
-from continuum.rheology import FrictionLaw
 
 _QUAD_RTOL = 1e-11
 

@@ -10,7 +10,7 @@ SI units)
 with :math:`\dot\gamma = \partial_z u`, :math:`\rho = \phi\rho_p` and the pressure
 :math:`P(z)` fixed by the geometry (no normal acceleration). The constitutive law is
 the seed's (Andreotti 2007, EPL 79, 34001, eq. (6) and the quasi-local I of its last
-section) or any :class:`~continuum.rheology.FrictionLaw`.
+section) or any :class:`~continuum.laws.rheology.FrictionLaw`.
 
 Inclined plane (:func:`solve_incline_transient`): no slip at z = 0. The modified
 pressure :math:`P = \rho g (h - z + d)\cos\alpha` (physics notes, "Modified
@@ -73,9 +73,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from continuum.laws.rheology import FrictionLaw
+from continuum.laws.thickness import AnyThickness, bind_thickness, law_at_thickness
 from continuum.material import Material
-from continuum.rheology import FrictionLaw
-from continuum.thickness import AnyThickness, bind_thickness, law_at_thickness
 
 log = logging.getLogger(__name__)
 
@@ -772,7 +772,7 @@ def solve_incline_transient(
         gravity g (m/s^2) > 0.
     law : FrictionLaw
         mu(I) (dimensionless). The flowing layer uses the law with its threshold set
-        to mu_d(h) (continuum.thickness.law_at_thickness).
+        to mu_d(h) (continuum.laws.thickness.law_at_thickness).
     alpha_deg : float or callable
         Slope (deg) in (0, 90), or a function of time t (s) returning it
         (e.g. :class:`SlopeRamp`).
@@ -785,7 +785,7 @@ def solve_incline_transient(
     pressure : {'modified', 'hydrostatic'}
         Pressure model (physics notes, "Modified pressure").
     thickness : thickness law or None
-        mu_s(h) and mu_d(h) (continuum.thickness); None: both equal the law's
+        mu_s(h) and mu_d(h) (continuum.laws.thickness); None: both equal the law's
         threshold (no hysteresis).
     t_end : float or None
         End time (s). None: stop at a steady state (constant slope only), with a

@@ -56,8 +56,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from continuum.rheology import ExponentialLaw, FrictionLaw
-from continuum.thickness import NoThickness, ThicknessLaw
+from continuum.laws.rheology import ExponentialLaw, FrictionLaw
+from continuum.laws.thickness import NoThickness, ThicknessLaw
 
 _MU_S_LINE = math.tan(math.pi / 6)  # touching line grains, seed fig. 1d
 PressureModel = Literal["modified", "hydrostatic"]
@@ -110,7 +110,7 @@ class FrontRheology:
     mu_inf : float
         Liquid-gas transition (dimensionless), in (law.mu_min, law.mu_max].
     thickness : ThicknessLaw or None
-        mu_s(h), mu_d(h) with h in metres (continuum.thickness). ``None``: no
+        mu_s(h), mu_d(h) with h in metres (continuum.laws.thickness). ``None``: no
         thickness dependence with mu_s = ``mu_s``.
     mu_s : float
         Static friction used when ``thickness`` is None, in [law.mu_min, 10].

@@ -1,6 +1,6 @@
 r"""Least-squares fits of the friction laws mu(I) to measured points.
 
-Both laws of :mod:`continuum.rheology` are fitted by weighted non-linear least
+Both laws of :mod:`continuum.laws.rheology` are fitted by weighted non-linear least
 squares with :func:`scipy.optimize.curve_fit` (trust-region reflective, bounds,
 analytic Jacobian), minimising
 
@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import optimize, stats
 
-from continuum.rheology import ExponentialLaw, FrictionLaw, JopLaw
+from continuum.laws.rheology import ExponentialLaw, FrictionLaw, JopLaw
 
 LAWS: tuple[str, ...] = ("exponential", "jop")
 
@@ -270,7 +270,7 @@ def fit_law(
 ) -> FitResult:
     r"""Fit a friction law mu(I) to points (I_k, mu_k) by weighted least squares.
 
-    The laws (:mod:`continuum.rheology`):
+    The laws (:mod:`continuum.laws.rheology`):
 
     * ``"exponential"``: :math:`\mu_d + \delta\mu\,e^{-I_d/I}`, the seed's eq. (6)
       (Andreotti 2007, EPL 79, 34001); parameters ``mu_d, dmu, i_d``.

@@ -8,7 +8,7 @@ steady_curve`), is fitted by
 
 with the inertial number I identified with the grain's rescaled velocity v (seed,
 "From a single grain to an avalanche": v ~ gamma_dot d). The fit is the weighted
-least squares of :func:`continuum.fitting.fit_law` with unit weights: the steady
+least squares of :func:`continuum.laws.fitting.fit_law` with unit weights: the steady
 points are exact to the solver tolerance, so the uncertainties it reports measure how
 well eq. (6) describes the curve, not numerical noise.
 
@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from continuum.fitting import FitResult, fit_law
-from continuum.rheology import ExponentialLaw
+from continuum.laws.fitting import FitResult, fit_law
+from continuum.laws.rheology import ExponentialLaw
 from core_grain.friction import SteadyCurve, steady_curve
 from core_grain.params import J_SEED
 
@@ -58,7 +58,7 @@ class GrainLawReport:
         Threshold of the liquid branch (bisection on the existence of the orbit),
         its upper end and the velocity there.
     status : int
-        The fit status (0 success, see :mod:`continuum.fitting`).
+        The fit status (0 success, see :mod:`continuum.laws.fitting`).
     message : str
     """
 

@@ -48,7 +48,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import PchipInterpolator
 
-from continuum.rheology import FrictionLaw
+from continuum.laws.rheology import FrictionLaw
 
 CurveKind = Literal["start", "stop"]
 _CURVES = ("start", "stop")

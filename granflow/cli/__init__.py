@@ -15,14 +15,14 @@ import sys
 from collections.abc import Sequence
 
 COMMAND_MODULES: tuple[str, ...] = (
-    "core_grain.cli",
-    "core_grain.cli_rheology",
-    "continuum.cli_fit",
-    "continuum.cli_flows",
-    "continuum.cli_fronts",
-    "continuum.cli_cases",
-    "continuum.cli_transient",
-    "continuum.cli_sweep",
+    "granflow.cli.grain",
+    "granflow.cli.grain_rheology",
+    "granflow.cli.fit",
+    "granflow.cli.flows",
+    "granflow.cli.fronts",
+    "granflow.cli.cases",
+    "granflow.cli.transient",
+    "granflow.cli.sweep",
 )
 
 

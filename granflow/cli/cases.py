@@ -1,6 +1,6 @@
 """``granflow case list|show|run`` and ``granflow run FILE.toml``: the cases of ``cases/``.
 
-See :mod:`continuum.case_runner` for the case layout and the parameter layering.
+See :mod:`granflow.case_runner` for the case layout and the parameter layering.
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import json
 import sys
 from pathlib import Path
 
-from continuum import case_runner as cr
-from continuum.cli_options import StepProgress, json_safe
+from granflow import case_runner as cr
+from granflow.cli.options import StepProgress, json_safe
 
 _EXAMPLES = """\
 Examples:

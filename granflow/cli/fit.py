@@ -13,9 +13,9 @@ import json
 import math
 from pathlib import Path
 
-from continuum.cli_options import json_safe
-from continuum.fitting import LAWS, FitResult, fit_law
-from continuum.io_data import load_friction_data
+from continuum.laws.fitting import LAWS, FitResult, fit_law
+from granflow.cli.options import json_safe
+from granflow.io.friction_data import load_friction_data
 
 _FIT_EXAMPLES = """\
 Examples:
@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     data = load_friction_data(args.data)
     fit = fit_law(data.i, data.mu, data.sigma, law=args.law, absolute_sigma=not args.relative_sigma)
     if args.plot:
-        from continuum.plotting_rheology import plot_fits, save_figure
+        from granflow.plotting.rheology import plot_fits, save_figure
 
         ax = plot_fits(data, [fit], title=f"{args.law} law fitted to {Path(data.source).name}")
         save_figure(ax.figure, args.plot)

@@ -21,8 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from continuum.cli import UsageError
-from continuum.cli_options import (
+from continuum.flows.incline import flow_rule, solve_incline, threshold_curves
+from continuum.flows.shear import band_thickness_curve, solve_shear
+from continuum.laws.thickness import bind_thickness
+from granflow.cli import UsageError
+from granflow.cli.options import (
     add_law_options,
     add_material_options,
     add_output_options,
@@ -33,9 +36,6 @@ from continuum.cli_options import (
     material_from_args,
     thickness_from_args,
 )
-from continuum.incline import flow_rule, solve_incline, threshold_curves
-from continuum.shear import band_thickness_curve, solve_shear
-from continuum.thickness import bind_thickness
 
 
 def _write_columns(path: str | Path, cols: dict[str, np.ndarray]) -> None:
@@ -206,7 +206,7 @@ def _band_message(curves) -> str:  # type: ignore[no-untyped-def]
 
 
 def _save(fig, path: str) -> None:  # type: ignore[no-untyped-def]
-    from continuum.plotting_flows import save_figure
+    from granflow.plotting.flows import save_figure
 
     save_figure(fig, path)
 
@@ -220,7 +220,7 @@ def run_incline(args: argparse.Namespace) -> int:
     if args.csv:
         _write_columns(args.csv, r.columns())
     if args.plot:
-        from continuum.plotting_flows import plot_incline
+        from granflow.plotting.flows import plot_incline
 
         other = "hydrostatic" if args.pressure == "modified" else "modified"
         r2 = solve_incline(args.alpha, args.h, law, material, pressure=other, **kw)
@@ -304,7 +304,7 @@ def run_hstop(args: argparse.Namespace) -> int:
             },
         )
     if args.plot:
-        from continuum.plotting_flows import plot_hstop
+        from granflow.plotting.flows import plot_hstop
 
         _save(plot_hstop(curves, rule), args.plot)
     flowing = rule.state == "flowing"
@@ -381,7 +381,7 @@ def run_shear(args: argparse.Namespace) -> int:
     if args.csv:
         _write_columns(args.csv, r.columns())
     if args.plot:
-        from continuum.plotting_flows import plot_shear
+        from granflow.plotting.flows import plot_shear
 
         runs = [r]
         if r.u is not None and r.driven == "velocity":  # compare with the other gravity case

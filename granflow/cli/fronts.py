@@ -15,17 +15,17 @@ import json
 import math
 from pathlib import Path
 
-from continuum.cli_options import (
+from continuum.fronts.model import ILLUSTRATIVE, FrontRheology, params_from_grain
+from continuum.fronts.scenarios import ScenarioResult, erodible_front, rigid_front
+from continuum.fronts.scheme import SchemeOptions
+from continuum.laws.rheology import ExponentialLaw
+from core_grain.params import GrainParams
+from granflow.cli.options import (
     TimeProgress,
     add_thickness_options,
     json_safe,
     thickness_from_args,
 )
-from continuum.fronts.model import ILLUSTRATIVE, FrontRheology, params_from_grain
-from continuum.fronts.scenarios import ScenarioResult, erodible_front, rigid_front
-from continuum.fronts.scheme import SchemeOptions
-from continuum.rheology import ExponentialLaw
-from core_grain.params import GrainParams
 
 _FRONT_EXAMPLES = """\
 Examples:
@@ -242,7 +242,7 @@ def _report(args: argparse.Namespace, result: ScenarioResult) -> int:
     if args.csv:
         summary["csv"] = str(write_csv(result, args.csv))
     if args.plot or args.animate:
-        from continuum.plotting_fronts import animate_front, save_front_figure
+        from granflow.plotting.fronts import animate_front, save_front_figure
 
         if args.plot:
             summary["plot"] = str(save_front_figure(result, args.plot))

@@ -4,7 +4,7 @@ Sub-commands: ``transitions`` (mu_s, mu_d, mu_inf, I_d, dmu, I_inf as JSON),
 ``branches`` (the four branches of the seed's fig. 2 as CSV, with a plot) and
 ``simulate`` (one trajectory as CSV, with a plot).
 
-The progress bars come from :mod:`continuum.cli_options`, shared by every ``granflow``
+The progress bars come from :mod:`granflow.cli.options`, shared by every ``granflow``
 command (this is the CLI layer; the model modules of core_grain never import continuum).
 """
 
@@ -18,8 +18,8 @@ import sys
 
 import numpy as np
 
-from continuum.cli_options import StepProgress, TimeProgress, busy, json_safe
 from core_grain.params import J_SEED, GrainParams
+from granflow.cli.options import StepProgress, TimeProgress, busy, json_safe
 
 _FMT = argparse.RawDescriptionHelpFormatter
 
@@ -107,7 +107,7 @@ def _cmd_branches(args) -> int:
                     ]
                 )
     if args.plot:
-        from core_grain.plotting import plot_fig2, save_figure
+        from granflow.plotting.grain import plot_fig2, save_figure
 
         # the x axis spans the requested mu range, not only where branches exist
         save_figure(plot_fig2(rows, tr, p, mu_max=float(np.max(mus))), args.plot)
@@ -177,7 +177,7 @@ def _cmd_simulate(args) -> int:
     if args.csv:
         _write_trajectory(args.csv, t, x, y, modes, v, defined)
     if args.plot:
-        from core_grain.plotting import plot_trajectory, save_figure
+        from granflow.plotting.grain import plot_trajectory, save_figure
 
         save_figure(plot_trajectory(tr).figure, args.plot)
     summary = {

@@ -5,8 +5,8 @@
 * ``gas``: the seed's fig. 4b (ensemble-averaged acceleration, mu_g);
 * ``spacing``: the seed's fig. 6a analogue (mu_d against mu_s over line spacings).
 
-Registered into the ``grain`` command of :mod:`core_grain.cli` (listed before this
-module in ``continuum.cli.COMMAND_MODULES``).
+Registered into the ``grain`` command of :mod:`granflow.cli.grain` (listed before this
+module in ``granflow.cli.COMMAND_MODULES``).
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ import json
 import math
 import sys
 
-from continuum.cli_options import busy, json_safe, progress_bar
-from core_grain.cli import parse_range
 from core_grain.params import J_SEED
+from granflow.cli.grain import parse_range
+from granflow.cli.options import busy, json_safe, progress_bar
 
 
 def _print_json(obj) -> None:
@@ -60,7 +60,7 @@ def _floats(text: str, name: str) -> list[float]:
 
 
 def _cmd_rheology(args) -> int:
-    from continuum.grain_law import exponential_law_from_grain
+    from continuum.laws.from_grain import exponential_law_from_grain
 
     with busy("steady curve and fit", args.quiet):
         law, rep = exponential_law_from_grain(
@@ -116,8 +116,8 @@ def _cmd_friction(args) -> int:
                     w.writerow(["transient", r.mu, r.push, f"{t:.6g}", f"{v:.10g}", f"{mi:.10g}"])
     law = None
     if args.plot:
-        from continuum.grain_law import exponential_law_from_grain
-        from core_grain.plotting_rheology import save_friction
+        from continuum.laws.from_grain import exponential_law_from_grain
+        from granflow.plotting.grain_rheology import save_friction
 
         law, _rep = exponential_law_from_grain(args.e, args.f, args.j, args.lam, curve=curve)
         save_friction(curve, runs, args.plot, coll, law)
@@ -205,7 +205,7 @@ def _cmd_gas(args) -> int:
                     ]
                 )
     if args.plot:
-        from core_grain.plotting_rheology import save_gas
+        from granflow.plotting.grain_rheology import save_gas
 
         save_gas(sw, args.plot)
     if args.json:
@@ -242,7 +242,7 @@ def _cmd_spacing(args) -> int:
                     ]
                 )
     if args.plot:
-        from core_grain.plotting_rheology import save_spacing
+        from granflow.plotting.grain_rheology import save_spacing
 
         save_spacing([sw], args.plot)
     if args.json:
@@ -255,7 +255,7 @@ def _cmd_spacing(args) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     grain = sub.choices.get("grain")
     if grain is None:  # pragma: no cover - a misordered COMMAND_MODULES
-        msg = "core_grain.cli must be registered before core_grain.cli_rheology"
+        msg = "granflow.cli.grain must be registered before granflow.cli.grain_rheology"
         raise RuntimeError(msg)
     gsub = next(a for a in grain._actions if isinstance(a, argparse._SubParsersAction))
     fmt = argparse.RawDescriptionHelpFormatter

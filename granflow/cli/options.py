@@ -12,7 +12,7 @@ Every continuum command takes the same options (issue 4, "Interfaces")::
 Use :func:`add_material_options`, :func:`add_law_options` and
 :func:`add_thickness_options` on a subparser, then :func:`material_from_args`,
 :func:`law_from_args` and :func:`thickness_from_args` on the parsed namespace.
-Inconsistent combinations raise :class:`continuum.cli.UsageError` (exit status 2).
+Inconsistent combinations raise :class:`granflow.cli.UsageError` (exit status 2).
 
 Progress bars, the same on every command: tqdm on stderr, off with ``--quiet`` (and
 shown otherwise, also when stderr is not a terminal), erased when done.
@@ -35,16 +35,16 @@ from typing import Any
 
 from tqdm import tqdm
 
-from continuum.cli import UsageError
-from continuum.material import EXPONENTIAL_ILLUSTRATIVE, JOP_GLASS_BEADS, Material
-from continuum.rheology import ExponentialLaw, FrictionLaw, JopLaw
-from continuum.thickness import (
+from continuum.laws.rheology import ExponentialLaw, FrictionLaw, JopLaw
+from continuum.laws.thickness import (
     AnyThickness,
     ForterrePouliquen,
     NoThickness,
     PouliquenExponential,
     TabulatedThickness,
 )
+from continuum.material import EXPONENTIAL_ILLUSTRATIVE, JOP_GLASS_BEADS, Material
+from granflow.cli import UsageError
 
 LAW_CHOICES = ("jop", "exponential", "grain")
 _LAW_PARAMS = {
@@ -109,7 +109,7 @@ def law_from_args(args: argparse.Namespace) -> FrictionLaw:
     """The law selected by --law, with the defaults filled in.
 
     Raises UsageError for a parameter of another law. ``--law grain`` fits the seed's
-    eq. (6) to the single grain's steady curve (continuum.grain_law).
+    eq. (6) to the single grain's steady curve (continuum.laws.from_grain).
     """
     name = args.law
     for other, params in _LAW_PARAMS.items():
@@ -138,7 +138,7 @@ def law_from_args(args: argparse.Namespace) -> FrictionLaw:
     if args.e is None or args.f is None:
         msg = "--law grain needs --e E and --f F"
         raise UsageError(msg)
-    from continuum.grain_law import exponential_law_from_grain
+    from continuum.laws.from_grain import exponential_law_from_grain
 
     law, _report = exponential_law_from_grain(args.e, args.f)
     return law

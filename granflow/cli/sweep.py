@@ -22,11 +22,11 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from continuum.cli import UsageError
-from continuum.cli_options import json_safe
+from granflow.cli import UsageError
+from granflow.cli.options import json_safe
 
 if TYPE_CHECKING:
-    from continuum.sweep.grid import SweepSpec
+    from granflow.sweep.grid import SweepSpec
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -79,7 +79,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _list(as_json: bool, quiet: bool = False) -> int:
-    from continuum.sweep.tasks import REGISTRY
+    from granflow.sweep.tasks import REGISTRY
 
     if as_json:
         obj = {
@@ -114,7 +114,7 @@ def _list(as_json: bool, quiet: bool = False) -> int:
 
 def _status(spec: SweepSpec, out: Path, as_json: bool, quiet: bool = False) -> int:
     """Counts by status from the records alone; nothing is computed or written."""
-    from continuum.sweep.store import open_sweep
+    from granflow.sweep.store import open_sweep
 
     if not (out / "spec.json").exists():
         msg = f"out={str(out)!r} holds no sweep yet"
@@ -133,8 +133,8 @@ def _status(spec: SweepSpec, out: Path, as_json: bool, quiet: bool = False) -> i
 
 
 def run(args: argparse.Namespace) -> int:
-    from continuum.sweep.grid import load_sweep
-    from continuum.sweep.runner import run_sweep
+    from granflow.sweep.grid import load_sweep
+    from granflow.sweep.runner import run_sweep
 
     if args.list:
         return _list(args.json, args.quiet)

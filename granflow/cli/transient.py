@@ -27,8 +27,18 @@ from typing import IO, Any
 
 import numpy as np
 
-from continuum.cli import UsageError
-from continuum.cli_options import (
+from continuum.flows.incline import incline_closed_form, solve_incline
+from continuum.flows.transient import (
+    SlopeRamp,
+    TransientOptions,
+    TransientResult,
+    solve_incline_transient,
+    solve_shear_transient,
+)
+from continuum.laws.thickness import bind_thickness, law_at_thickness
+from continuum.material import Material
+from granflow.cli import UsageError
+from granflow.cli.options import (
     TimeProgress,
     add_law_options,
     add_material_options,
@@ -39,16 +49,6 @@ from continuum.cli_options import (
     law_from_args,
     material_from_args,
     thickness_from_args,
-)
-from continuum.incline import incline_closed_form, solve_incline
-from continuum.material import Material
-from continuum.thickness import bind_thickness, law_at_thickness
-from continuum.transient import (
-    SlopeRamp,
-    TransientOptions,
-    TransientResult,
-    solve_incline_transient,
-    solve_shear_transient,
 )
 
 _COLUMNS = ("t", "alpha_deg", "state", "z", "z_over_d", "u", "u_over_sqrt_gd")
@@ -290,7 +290,7 @@ def run_incline_transient(args: argparse.Namespace) -> int:
         err = float(np.sqrt(np.sum((result.u_final - reference) ** 2) / np.sum(reference**2)))
         summary["l2_error_vs_closed_form"] = err
     if args.plot:
-        from continuum.plotting_transient import save_figure, transient_figure
+        from granflow.plotting.transient import save_figure, transient_figure
 
         branch = _steady_branch(alpha, args, law, material, thickness)
         fig = transient_figure(result, material, reference=reference,
@@ -321,13 +321,13 @@ def run_shear_transient(args: argparse.Namespace) -> int:
     summary = _summary(result, material)
     summary.update({"gap": args.gap, "p_wall": args.p_wall, "gravity": args.gravity})
     if args.plot:
-        from continuum.plotting_transient import save_figure, transient_figure
+        from granflow.plotting.transient import save_figure, transient_figure
 
         save_figure(transient_figure(result, material), args.plot)
     return _report(result, summary, args)
 
 
 if __name__ == "__main__":  # pragma: no cover
-    from continuum.cli import main
+    from granflow.cli import main
 
     sys.exit(main())

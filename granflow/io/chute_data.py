@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from continuum.incline import PressureModel, incline_closed_form, solve_incline
+from continuum.flows.incline import PressureModel, incline_closed_form, solve_incline
+from continuum.laws.rheology import FrictionLaw
 from continuum.material import Material
-from continuum.rheology import FrictionLaw
 
 
 @dataclass(frozen=True)

@@ -16,9 +16,9 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from continuum.chute_data import ChuteComparison
-from continuum.incline import FlowRule, InclineResult, ThresholdCurves
-from continuum.shear import BandCurve, ShearResult
+from continuum.flows.incline import FlowRule, InclineResult, ThresholdCurves
+from continuum.flows.shear import BandCurve, ShearResult
+from granflow.io.chute_data import ChuteComparison
 
 _SAVE_FORMATS = (".png", ".svg", ".pdf")
 _PRESSURE_LABEL = {

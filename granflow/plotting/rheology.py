@@ -15,8 +15,8 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from continuum.fitting import FitResult
-from continuum.io_data import FrictionData
+from continuum.laws.fitting import FitResult
+from granflow.io.friction_data import FrictionData
 
 _LAW_LABEL = {
     "exponential": r"eq. (6): $\mu_d + \delta\mu\, e^{-I_d/I}$",

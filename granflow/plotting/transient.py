@@ -12,8 +12,8 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
+from continuum.flows.transient import TransientResult
 from continuum.material import Material
-from continuum.transient import TransientResult
 
 
 def _time_axis(t: NDArray[np.float64], log_time: bool | None) -> tuple[NDArray[np.float64], bool]:

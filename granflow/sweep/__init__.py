@@ -3,10 +3,10 @@
 Run locally on processes or on a Dask cluster (``granflow sweep FILE.toml``); see
 docs/sweeps.md.
 
-* :mod:`continuum.sweep.grid`: the sweep file (computation, fixed parameters, axes);
-* :mod:`continuum.sweep.tasks`: the computations, pure functions of a parameter dict;
-* :mod:`continuum.sweep.store`: one atomic record per point, assembled into xarray/netCDF;
-* :mod:`continuum.sweep.runner`: the concurrent.futures runner (processes or Dask).
+* :mod:`granflow.sweep.grid`: the sweep file (computation, fixed parameters, axes);
+* :mod:`granflow.sweep.tasks`: the computations, pure functions of a parameter dict;
+* :mod:`granflow.sweep.store`: one atomic record per point, assembled into xarray/netCDF;
+* :mod:`granflow.sweep.runner`: the concurrent.futures runner (processes or Dask).
 
 Names are imported lazily: a worker that unpickles ``tasks.run_point`` imports
 neither xarray nor tqdm.
@@ -39,6 +39,6 @@ __all__ = sorted(_WHERE)
 
 def __getattr__(name: str) -> Any:
     if name not in _WHERE:
-        msg = f"module 'continuum.sweep' has no attribute {name!r}"
+        msg = f"module 'granflow.sweep' has no attribute {name!r}"
         raise AttributeError(msg)
-    return getattr(importlib.import_module(f"continuum.sweep.{_WHERE[name]}"), name)
+    return getattr(importlib.import_module(f"granflow.sweep.{_WHERE[name]}"), name)

@@ -2,7 +2,7 @@
 
 Example (a file ``my_sweep.toml``; more in ``docs/sweep_examples/``)::
 
-    computation = "grain.liquid_state"   # a name from continuum.sweep.tasks
+    computation = "grain.liquid_state"   # a name from granflow.sweep.tasks
     description = "liquid branch over mu and e"   # optional, free text
     seed = 20070713                      # optional entropy of the per-point seeds (default 0)
 
@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from continuum.sweep.tasks import Computation, get_computation
+from granflow.sweep.tasks import Computation, get_computation
 
 TOP_LEVEL_KEYS = ("computation", "description", "seed", "fixed", "axes")
 
@@ -59,7 +59,7 @@ class SweepSpec:
     Parameters
     ----------
     computation : str
-        Name of a registered computation (:data:`continuum.sweep.tasks.REGISTRY`).
+        Name of a registered computation (:data:`granflow.sweep.tasks.REGISTRY`).
     fixed : tuple of (name, value)
         Parameters shared by every point (only those given; the computation fills
         in its defaults).

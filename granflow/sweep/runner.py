@@ -1,7 +1,7 @@
 """Run a sweep on a ``concurrent.futures`` executor: local processes or a Dask cluster.
 
 The runner writes no scheduler of its own. It submits
-:func:`continuum.sweep.tasks.run_point` for every unfinished grid point to
+:func:`granflow.sweep.tasks.run_point` for every unfinished grid point to
 
 * a :class:`concurrent.futures.ProcessPoolExecutor` with ``workers`` processes
   (the default, one per core), or
@@ -10,7 +10,7 @@ The runner writes no scheduler of its own. It submits
 * any executor passed in, or none at all (``workers=0``: in this process, serially).
 
 It keeps at most a few tasks per worker in flight and writes each result as soon as
-it arrives (:class:`continuum.sweep.store.SweepStore`), so a kill loses at most the
+it arrives (:class:`granflow.sweep.store.SweepStore`), so a kill loses at most the
 points in flight, which ``resume=True`` computes again; finished points are never
 recomputed. The result of a point depends only on its parameters and its seed
 ``SeedSequence(seed, spawn_key=(index,))``, hence not on the executor nor on the
@@ -40,9 +40,9 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from continuum.sweep.grid import SweepSpec
-from continuum.sweep.store import SweepStore
-from continuum.sweep.tasks import get_computation, run_point
+from granflow.sweep.grid import SweepSpec
+from granflow.sweep.store import SweepStore
+from granflow.sweep.tasks import get_computation, run_point
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,7 @@ class _Serial(Executor):
 def _has_granflow() -> bool:
     import importlib.util
 
-    return importlib.util.find_spec("continuum.sweep.tasks") is not None
+    return importlib.util.find_spec("granflow.sweep.tasks") is not None
 
 
 def _mp_context(preload: tuple[str, ...] = ()) -> multiprocessing.context.BaseContext:
@@ -94,7 +94,7 @@ def _mp_context(preload: tuple[str, ...] = ()) -> multiprocessing.context.BaseCo
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
     ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["continuum.sweep.tasks", *preload])  # used when it starts
+    ctx.set_forkserver_preload(["granflow.sweep.tasks", *preload])  # used when it starts
     return ctx
 
 
@@ -150,9 +150,9 @@ def run_sweep(
     Parameters
     ----------
     spec : SweepSpec
-        The sweep (see :func:`continuum.sweep.grid.load_sweep`).
+        The sweep (see :func:`granflow.sweep.grid.load_sweep`).
     out : str or Path
-        Sweep directory (:class:`continuum.sweep.store.SweepStore`).
+        Sweep directory (:class:`granflow.sweep.store.SweepStore`).
     workers : int or None
         Local worker processes (default: the number of cores); 0 runs serially in
         this process. Ignored with ``scheduler`` or ``executor``.

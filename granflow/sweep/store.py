@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from continuum.sweep.grid import SweepSpec, spec_from_dict
+from granflow.sweep.grid import SweepSpec, spec_from_dict
 
 META_VARS = ("status", "reason", "elapsed_s", "cpu_s", "worker", "warnings")
 _RECORD_DIGITS = 8

@@ -17,9 +17,9 @@ Registered computations:
 * ``grain.gas``: ensemble-averaged acceleration of the gaseous grain from random
   starts drawn from the point's seed (core_grain.gas.gas_point);
 * ``continuum.incline``: steady inclined plane with a mu(I) law and an optional
-  thickness law (continuum.incline.solve_incline);
+  thickness law (continuum.flows.incline.solve_incline);
 * ``continuum.shear``: steady plane shear between rough walls, with or without
-  gravity across the gap, and its shear band (continuum.shear.solve_shear);
+  gravity across the gap, and its shear band (continuum.flows.shear.solve_shear);
 * ``continuum.front``: one avalanche-front scenario, rigid or erodible incline, and
   the measured front speed and slopes (continuum.fronts.scenarios).
 
@@ -283,7 +283,7 @@ def _incline_defaults() -> tuple[Param, ...]:
 
 def _law(params: Mapping[str, Any]):
     """The Jop or eq. (6) law of ``params``; a parameter of the other law is an error."""
-    from continuum.rheology import ExponentialLaw, JopLaw
+    from continuum.laws.rheology import ExponentialLaw, JopLaw
 
     given = params.get("_given", ())
     law_name = params["law"]
@@ -310,7 +310,7 @@ def _thickness_law(params: Mapping[str, Any], *, kappa_alone: bool = True):
     ``kappa_alone``: with thickness "none", kappa != 1 still gives NoThickness(kappa)
     (incline); otherwise (fronts, where mu_s is its own parameter) it is an error.
     """
-    from continuum.thickness import ForterrePouliquen, NoThickness, PouliquenExponential
+    from continuum.laws.thickness import ForterrePouliquen, NoThickness, PouliquenExponential
 
     given = params.get("_given", ())
     kind = params["thickness"]
@@ -341,7 +341,7 @@ def incline_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Out
     An accelerating layer (no steady state) is a result: status "ok" with
     ``state`` "accelerating" and NaN velocities.
     """
-    from continuum.incline import solve_incline
+    from continuum.flows.incline import solve_incline
 
     law, mat = _law(params), _material(params)
     thickness = _thickness_law(params)
@@ -409,7 +409,7 @@ def _shear_params() -> tuple[Param, ...]:
 
 
 def shear_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outputs:
-    """Steady plane shear between rough walls (continuum.shear.solve_shear).
+    """Steady plane shear between rough walls (continuum.flows.shear.solve_shear).
 
     Outputs (SI): ``state`` (static, flowing, accelerating), ``driven`` (velocity or
     stress), ``wall_velocity`` V (m/s) and ``shear_stress`` tau (Pa), the imposed one
@@ -424,7 +424,7 @@ def shear_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outpu
     finds no steady tau for an imposed V is "failed". Each point costs well under a
     millisecond without gravity and a few with it (two-point output grid).
     """
-    from continuum.shear import solve_shear
+    from continuum.flows.shear import solve_shear
 
     v, t = float(params["v_wall"]), float(params["tau"])
     if math.isnan(v) == math.isnan(t):
@@ -577,7 +577,7 @@ def _front_params() -> tuple[Param, ...]:
 def _front_rheology(params: Mapping[str, Any]):
     """FrontRheology of (e, f) with the overrides, as ``granflow front`` builds it."""
     from continuum.fronts.model import FrontRheology, params_from_grain
-    from continuum.rheology import ExponentialLaw
+    from continuum.laws.rheology import ExponentialLaw
     from core_grain.params import GrainParams
 
     base = params_from_grain(GrainParams(e=params["e"], f=params["f"]))
@@ -796,7 +796,7 @@ register(
         "continuum.incline",
         incline_task,
         _incline_defaults(),
-        "steady inclined-plane flow with a mu(I) law (continuum.incline.solve_incline)",
+        "steady inclined-plane flow with a mu(I) law (continuum.flows.incline.solve_incline)",
         modules=("continuum.incline",),
     )
 )
@@ -806,7 +806,7 @@ register(
         "continuum.shear",
         shear_task,
         _shear_params(),
-        "steady plane shear between rough walls, shear band (continuum.shear.solve_shear)",
+        "steady plane shear between rough walls, shear band (continuum.flows.shear.solve_shear)",
         modules=("continuum.shear",),
     )
 )

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from continuum.cli import main
 from continuum.fronts.measure import front_position, measure_front
 from continuum.fronts.model import (
     FrontModel,
@@ -22,8 +21,9 @@ from continuum.fronts.model import (
 from continuum.fronts.scenarios import erodible_front, rigid_front
 from continuum.fronts.scheme import Boundaries, Grid, SchemeOptions, Solver, State, solve
 from continuum.fronts.travelling_wave import travelling_wave
-from continuum.rheology import ExponentialLaw
+from continuum.laws.rheology import ExponentialLaw
 from core_grain.params import GrainParams
+from granflow.cli import main
 
 ALPHA = math.degrees(math.atan(0.3))
 RH = illustrative_rheology(0.0, 0.0)
@@ -62,8 +62,8 @@ def test_shape_function_limits() -> None:
 
 
 def test_steady_speed_matches_the_incline_solver() -> None:
-    # independent code: continuum.incline integrates the depth-resolved profile (SI units)
-    from continuum.incline import solve_incline
+    # independent code: continuum.flows.incline integrates the depth-resolved profile (SI units)
+    from continuum.flows.incline import solve_incline
     from continuum.material import Material
 
     mat = Material(d=5e-4, phi=0.6)

@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from continuum.cli import main
-from continuum.grain_law import exponential_law_from_grain
-from continuum.rheology import ExponentialLaw
+from continuum.laws.from_grain import exponential_law_from_grain
+from continuum.laws.rheology import ExponentialLaw
 from core_grain.orbits import liquid_state
 from core_grain.params import GrainParams
+from granflow.cli import main
 
 
 @pytest.fixture(scope="module")

@@ -9,16 +9,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from continuum.incline import (
+from continuum.flows.incline import (
     flow_rule,
     incline_closed_form,
     solve_incline,
     sqrt_linear_cell_integrals,
     threshold_curves,
 )
+from continuum.laws.rheology import JopLaw, inertial_number
+from continuum.laws.thickness import ForterrePouliquen, PouliquenExponential
 from continuum.material import EXPONENTIAL_ILLUSTRATIVE, JOP_GLASS_BEADS, Material
-from continuum.rheology import JopLaw, inertial_number
-from continuum.thickness import ForterrePouliquen, PouliquenExponential
 
 MAT = Material()
 D = MAT.d

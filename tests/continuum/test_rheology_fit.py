@@ -6,8 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from continuum.fitting import LAWS, fit_law
-from continuum.rheology import ExponentialLaw, JopLaw
+from continuum.laws.fitting import LAWS, fit_law
+from continuum.laws.rheology import ExponentialLaw, JopLaw
 
 TRUE = {
     "exponential": ExponentialLaw(mu_d=0.38, dmu=0.26, i_d=0.1),

@@ -1,11 +1,11 @@
-"""The friction laws of continuum.rheology against their closed forms."""
+"""The friction laws of continuum.laws.rheology against their closed forms."""
 
 import math
 
 import numpy as np
 import pytest
 
-from continuum.rheology import ExponentialLaw, FrictionLaw, JopLaw, inertial_number
+from continuum.laws.rheology import ExponentialLaw, FrictionLaw, JopLaw, inertial_number
 
 LAWS = [ExponentialLaw(mu_d=0.38, dmu=0.26, i_d=0.1), JopLaw(mu_s=0.38, mu_2=0.64, i0=0.28)]
 # from I_d / 10: below, exp(-I_d / I) < 5e-5 and mu(I) - mu_d nears round-off

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
+from continuum.flows.shear import band_thickness_curve, solve_shear
+from continuum.laws.rheology import inertial_number
 from continuum.material import EXPONENTIAL_ILLUSTRATIVE, JOP_GLASS_BEADS, Material
-from continuum.rheology import inertial_number
-from continuum.shear import band_thickness_curve, solve_shear
 
 MAT = Material()
 D_G = MAT.d

@@ -9,9 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from continuum.material import Material
-from continuum.rheology import ExponentialLaw, JopLaw
-from continuum.thickness import (
+from continuum.laws.rheology import ExponentialLaw, JopLaw
+from continuum.laws.thickness import (
     ForterrePouliquen,
     NoThickness,
     PouliquenExponential,
@@ -19,6 +18,7 @@ from continuum.thickness import (
     bind_thickness,
     law_at_thickness,
 )
+from continuum.material import Material
 
 T1, T2, L = 20.9, 32.76, 1.0e-3
 

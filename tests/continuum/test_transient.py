@@ -1,7 +1,7 @@
-"""Transient inclined plane and plane shear (continuum.transient, FiPy).
+"""Transient inclined plane and plane shear (continuum.flows.transient, FiPy).
 
-Checks against the closed-form steady profile (continuum.incline), the steady
-plane-shear solver (continuum.shear), the momentum balance, the start/stop
+Checks against the closed-form steady profile (continuum.flows.incline), the steady
+plane-shear solver (continuum.flows.shear), the momentum balance, the start/stop
 thresholds mu_s(h), mu_d(h) and their hysteresis, and convergence under refinement.
 """
 
@@ -14,16 +14,16 @@ import math
 import numpy as np
 import pytest
 
-from continuum.incline import incline_closed_form, solve_incline
-from continuum.material import EXPONENTIAL_ILLUSTRATIVE, JOP_GLASS_BEADS, Material
-from continuum.shear import solve_shear
-from continuum.thickness import ForterrePouliquen
-from continuum.transient import (
+from continuum.flows.incline import incline_closed_form, solve_incline
+from continuum.flows.shear import solve_shear
+from continuum.flows.transient import (
     SlopeRamp,
     TransientOptions,
     solve_incline_transient,
     solve_shear_transient,
 )
+from continuum.laws.thickness import ForterrePouliquen
+from continuum.material import EXPONENTIAL_ILLUSTRATIVE, JOP_GLASS_BEADS, Material
 
 M = Material()  # 0.5 mm glass beads
 H = 20 * M.d
@@ -56,7 +56,7 @@ def test_startup_reaches_closed_form_profile(pressure):
     assert [e.kind for e in r.events] == ["start"]
     ref = _closed(r, EXP, 25.0, H, pressure)
     assert _l2_rel(r.u_final, ref) < 1.5e-4  # discretisation error, O(dz^2)
-    # the steady solver of continuum.incline agrees on the same points
+    # the steady solver of continuum.flows.incline agrees on the same points
     steady = solve_incline(25.0, H, EXP, M, pressure=pressure, z=r.z)
     assert _l2_rel(r.u_final, steady.u) < 1.5e-4
     assert r.residual_history[-1] <= r.options.steady_rtol
@@ -329,7 +329,7 @@ def test_bad_options_and_shear_input():
 
 
 def test_cli_incline_transient_writes_csv_json_plot(tmp_path, capsys):
-    from continuum.cli import main
+    from granflow.cli import main
 
     csv_path, png = tmp_path / "u.csv", tmp_path / "st.png"
     argv = ["incline-transient", "--alpha", "24", "--h", str(H), "--cells", "12",
@@ -350,14 +350,14 @@ def test_cli_incline_transient_writes_csv_json_plot(tmp_path, capsys):
 
 
 def test_cli_bad_input_exit_2(capsys):
-    from continuum.cli import main
+    from granflow.cli import main
 
     assert main(["incline-transient", "--alpha", "95", "--h", str(H)]) == 2
     assert "alpha" in capsys.readouterr().err
 
 
 def test_space_time_plot_axes():
-    from continuum.plotting_transient import plot_space_time
+    from granflow.plotting.transient import plot_space_time
 
     r = solve_incline_transient(M, JOP, alpha_deg=24.0, h=H, n_cells=10)
     ax = plot_space_time(r, M)
@@ -366,7 +366,7 @@ def test_space_time_plot_axes():
 
 
 def test_csv_stream_keeps_snapshots_of_an_interrupted_run(tmp_path):
-    from continuum.cli_transient import _CsvStream
+    from granflow.cli.transient import _CsvStream
 
     n = 8
     path = tmp_path / "u.csv"

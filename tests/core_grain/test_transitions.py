@@ -132,7 +132,7 @@ def test_against_lammps_e05_f025_sphere():
 
 def test_cli_transitions_json():
     out = subprocess.run(
-        [sys.executable, "-m", "continuum", "grain", "transitions", "--json", "--tol", "1e-4"],
+        [sys.executable, "-m", "granflow", "grain", "transitions", "--json", "--tol", "1e-4"],
         capture_output=True,
         text=True,
         check=True,
@@ -148,7 +148,7 @@ def test_cli_bad_input_one_line_exit_2(tmp_path):
         [
             sys.executable,
             "-m",
-            "continuum",
+            "granflow",
             "grain",
             "branches",
             "--mu",
@@ -163,7 +163,7 @@ def test_cli_bad_input_one_line_exit_2(tmp_path):
     assert len(out.stderr.strip().splitlines()) == 1
     assert "--mu" in out.stderr
     out = subprocess.run(
-        [sys.executable, "-m", "continuum", "grain", "transitions", "--e", "nan"],
+        [sys.executable, "-m", "granflow", "grain", "transitions", "--e", "nan"],
         capture_output=True,
         text=True,
     )

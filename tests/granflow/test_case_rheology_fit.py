@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from continuum.fitting import fit_law
-from continuum.io_data import load_friction_data
+from continuum.laws.fitting import fit_law
+from granflow.io.friction_data import load_friction_data
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from continuum import case_runner as cr
-from continuum.cli import build_parser, main
+from granflow import case_runner as cr
+from granflow.cli import build_parser, main
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -22,7 +22,7 @@ TOY_RUN = '''\
 
 from pathlib import Path
 
-from continuum.case_runner import Parameter
+from granflow.case_runner import Parameter
 
 PARAMETERS = {
     "a": Parameter("float", "1", "prefactor", 0.0, 10.0),
@@ -392,7 +392,7 @@ def test_bad_user_file_for_a_real_case_exit_2(tmp_path, monkeypatch, capsys):
 
 def test_case_progress_bar_on_stderr_unless_quiet(capsys):
     # the same tqdm bar as every other command: on stderr, off with --quiet
-    from continuum.cli_options import StepProgress
+    from granflow.cli.options import StepProgress
 
     with StepProgress("toy", quiet=False) as bar:
         bar(1, 2, "step one")

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from continuum.chute_data import compare_chute, load_chute_profile
 from continuum.material import JOP_GLASS_BEADS
+from granflow.io.chute_data import compare_chute, load_chute_profile
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "lammps"
 

@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from continuum.cli import main
-from continuum.rheology import ExponentialLaw
+from continuum.laws.rheology import ExponentialLaw
+from granflow.cli import main
 
 
 @pytest.fixture

@@ -9,11 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from continuum.cli import main
-from continuum.incline import solve_incline
+from continuum.flows.incline import solve_incline
+from continuum.laws.rheology import ExponentialLaw
+from continuum.laws.thickness import ForterrePouliquen
 from continuum.material import Material
-from continuum.rheology import ExponentialLaw
-from continuum.thickness import ForterrePouliquen
+from granflow.cli import main
 
 THICK = [
     "--thickness-curve",
@@ -247,7 +247,7 @@ def test_hstop_status_message_and_band_legend(tmp_path, capsys, kappa, band):
     """kappa = 1: h_start = h_stop, so no shaded band and no legend entry naming one."""
     import matplotlib.pyplot as plt
 
-    from continuum import plotting_flows
+    from granflow.plotting import flows as plotting_flows
 
     png = tmp_path / "h.png"
     argv = ["hstop", "--theta-1", "20.9", "--theta-2", "32.76", "--thickness-l", "0.00065"]
@@ -260,7 +260,7 @@ def test_hstop_status_message_and_band_legend(tmp_path, capsys, kappa, band):
     ht = np.array([np.inf if x is None else x for x in out["curves"]["h_start"]])
     assert np.array_equal(hs, ht) is not band
     fp = ForterrePouliquen(20.9, 32.76, 0.00065, kappa=float(kappa))
-    from continuum.incline import threshold_curves
+    from continuum.flows.incline import threshold_curves
 
     law = ExponentialLaw(0.38, 0.26, 0.3)  # any law: the thresholds come from the thickness law
     curves = threshold_curves(np.linspace(15, 40, 60), law, fp)
@@ -288,10 +288,10 @@ def test_hstop_help_documents_alpha_range_and_csv(capsys):
 )
 def test_shear_plot_names_the_threshold_and_n_eff(tmp_path, capsys, law_args, symbol):
     """The dashed line sits at the law's mu(I -> 0) and is named after it; N is n_eff."""
-    from continuum import plotting_flows
+    from continuum.flows.shear import solve_shear
+    from continuum.laws.rheology import JopLaw
     from continuum.material import Material
-    from continuum.rheology import JopLaw
-    from continuum.shear import solve_shear
+    from granflow.plotting import flows as plotting_flows
 
     png = tmp_path / "s.png"
     argv = ["shear", "--gap", "0.02", "--p-wall", "100", "--v-wall", "0.1", "--gravity"]

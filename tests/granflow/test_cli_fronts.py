@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from continuum.cli import main
-from continuum.cli_fronts import named_status
+from granflow.cli import main
+from granflow.cli.fronts import named_status
 
 
 def test_rigid_json_names_its_statuses(capsys):

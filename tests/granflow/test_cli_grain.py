@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from continuum.cli import main
-from core_grain import plotting
 from core_grain.params import GrainParams
+from granflow.cli import main
+from granflow.plotting import grain as plotting
 
 
 @pytest.fixture

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from continuum.cli import main
+from granflow.cli import main
 
 
 def test_gas_cli_writes_csv_plot_and_json(tmp_path, capsys):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from continuum.io_data import FrictionData, load_friction_data, write_friction_data
+from granflow.io.friction_data import FrictionData, load_friction_data, write_friction_data
 
 
 def write(tmp_path, text, name="data.csv"):

@@ -8,7 +8,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import pytest
 
-from continuum import case_runner as cr
+from granflow import case_runner as cr
 
 CASES_DIR = Path(__file__).resolve().parents[2] / "cases"
 

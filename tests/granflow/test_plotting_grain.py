@@ -1,4 +1,4 @@
-"""core_grain.plotting on hand-made branch points, transitions and a short trajectory."""
+"""granflow.plotting.grain on hand-made branch points, transitions and a short trajectory."""
 
 import math
 from dataclasses import fields, replace
@@ -7,11 +7,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from core_grain import plotting
 from core_grain.integrator import simulate
 from core_grain.orbits import PeriodicOrbit, push_state
 from core_grain.params import GrainParams
 from core_grain.transitions import Transitions
+from granflow.plotting import grain as plotting
 
 
 def orbit(branch, mu, v, phi, stable):

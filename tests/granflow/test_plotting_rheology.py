@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from continuum.fitting import fit_law
-from continuum.io_data import FrictionData
-from continuum.plotting_rheology import plot_fits, save_figure
-from continuum.rheology import JopLaw
+from continuum.laws.fitting import fit_law
+from continuum.laws.rheology import JopLaw
+from granflow.io.friction_data import FrictionData
+from granflow.plotting.rheology import plot_fits, save_figure
 
 
 def test_plot_fits_draws_data_and_law(tmp_path, rng):
@@ -40,7 +40,7 @@ def test_plot_fits_draws_data_and_law(tmp_path, rng):
 
 
 def test_exponential_law_label_uses_the_symbols_of_eq6():
-    from continuum.plotting_rheology import param_symbol, series_label
+    from granflow.plotting.rheology import param_symbol, series_label
 
     assert [param_symbol(n) for n in ("mu_d", "dmu", "i_d")] == [
         r"$\mu_d$",

@@ -10,8 +10,8 @@ import time
 import pytest
 import xarray as xr
 
-from continuum.cli import main
-from continuum.sweep.tasks import run_point
+from granflow.cli import main
+from granflow.sweep.tasks import run_point
 
 SWEEP = """\
 computation = "grain.liquid_state"
@@ -27,7 +27,7 @@ e = [0.0, 0.1]
 
 def _granflow(*args: str, **kw) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "continuum", *args],
+        [sys.executable, "-m", "granflow", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -13,9 +13,9 @@ from scipy.integrate import simpson
 
 from continuum.fronts.model import ILLUSTRATIVE
 from continuum.material import GLASS_BEADS, JOP_GLASS_BEADS
-from continuum.sweep.grid import load_sweep, parse_sweep
-from continuum.sweep.runner import run_sweep
-from continuum.sweep.store import open_sweep
+from granflow.sweep.grid import load_sweep, parse_sweep
+from granflow.sweep.runner import run_sweep
+from granflow.sweep.store import open_sweep
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "docs" / "sweep_examples"
 LAW, MAT = JOP_GLASS_BEADS, GLASS_BEADS
@@ -179,7 +179,7 @@ def test_shear_bad_points_are_recorded_with_the_parameter_named(tmp_path):
 
 def test_output_names_differ_from_parameter_names():
     """An output named like a parameter could not be stored when that parameter is swept."""
-    from continuum.sweep.tasks import get_computation, run_point
+    from granflow.sweep.tasks import get_computation, run_point
 
     for name, params in (
         ("continuum.shear", {"gap": 0.02, "p_wall": 100.0, "v_wall": 0.05, "gravity": "on"}),

@@ -5,10 +5,10 @@ from pathlib import Path
 
 import numpy as np
 
-from continuum.sweep.grid import load_sweep
-from continuum.sweep.runner import run_sweep
-from continuum.sweep.store import open_sweep
-from continuum.thickness import ForterrePouliquen
+from continuum.laws.thickness import ForterrePouliquen
+from granflow.sweep.grid import load_sweep
+from granflow.sweep.runner import run_sweep
+from granflow.sweep.store import open_sweep
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "docs" / "sweep_examples"
 ORDER = {"static": 0, "flowing": 1, "accelerating": 2}

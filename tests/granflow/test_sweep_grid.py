@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from continuum.sweep.grid import load_sweep, parse_sweep
+from granflow.sweep.grid import load_sweep, parse_sweep
 
 
 def _liquid(**extra):

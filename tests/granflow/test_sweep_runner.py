@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from continuum.sweep import runner as runner_mod
-from continuum.sweep import tasks as tasks_mod
-from continuum.sweep.grid import parse_sweep
-from continuum.sweep.runner import run_sweep
-from continuum.sweep.store import SweepStore, open_sweep
+from granflow.sweep import runner as runner_mod
+from granflow.sweep import tasks as tasks_mod
+from granflow.sweep.grid import parse_sweep
+from granflow.sweep.runner import run_sweep
+from granflow.sweep.store import SweepStore, open_sweep
 
 # 8 cheap grain points, one with a bad restitution (recorded as an error)
 GRAIN = {

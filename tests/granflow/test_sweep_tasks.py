@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from continuum.incline import incline_closed_form
+from continuum.flows.incline import incline_closed_form
 from continuum.material import GLASS_BEADS, JOP_GLASS_BEADS
-from continuum.sweep.tasks import get_computation, point_seed, run_point
+from granflow.sweep.tasks import get_computation, point_seed, run_point
 
 
 def test_incline_points_follow_the_closed_form_and_the_thresholds():

@@ -1,0 +1,1 @@
+"""Depth-resolved flows: steady and transient inclined plane and plane shear."""

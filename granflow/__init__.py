@@ -1,0 +1,1 @@
+"""granflow: from a single grain on a bumpy line to granular rheology and flows."""

@@ -1,0 +1,1 @@
+"""Figures of the single grain, the rheology, the flows and the fronts (matplotlib)."""
