@@ -31,9 +31,10 @@ import numpy as np
 
 from core_grain import flight
 from core_grain.contact import COLLISION_RULES, collide, normal_force, rolling_torque
+from core_grain.contact_phase import ROLL, SLIDE, PhaseEnd
 from core_grain.geometry import nearest_grain, unit_vectors
 from core_grain.params import GrainParams
-from core_grain.rolling import ROLL, SLIDE, PhaseEnd, integrate_phase
+from core_grain.rolling import integrate_phase
 
 MESSAGES = {
     "completed": "reached t_end",

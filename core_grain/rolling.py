@@ -20,51 +20,15 @@ come out of the same integration.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import OdeSolution, solve_ivp
 
+from core_grain.contact_phase import ROLL, PhaseEnd, rhs_roll, rhs_slide
 from core_grain.params import GrainParams
+from core_grain.rolling_exact import exact_phase
 
-ROLL, SLIDE = "roll", "slide"
 _EDGE = 1e-13  # rad; nudge off a hollow at the start of a phase (energy change ~1e-13)
-
-
-@dataclass(frozen=True)
-class PhaseEnd:
-    """End of a contact phase: time, state (theta, w, omega, int cos), reason."""
-
-    t: float
-    theta: float
-    w: float
-    omega: float
-    y_integral: float | None  # None: on demand from sol.height_integral()
-    reason: str  # "takeoff" | "hollow_fwd" | "hollow_back" | "slip" | "stick" | "t_end"
-    sol: OdeSolution | None
-    t0: float
-
-
-def _rhs_roll(mu: float, j: float):
-    k = 1.0 / (1.0 + 4.0 * j)
-
-    def rhs(_t, s):
-        th, w = s[0], s[1]
-        a = k * (math.sin(th) + mu * math.cos(th))
-        return [w, a, 2.0 * a, math.cos(th)]
-
-    return rhs
-
-
-def _rhs_slide(mu: float, f: float, j: float, sigma: float):
-    def rhs(_t, s):
-        th, w = s[0], s[1]
-        c, sn = math.cos(th), math.sin(th)
-        n = c - mu * sn - w * w
-        tt = -sigma * f * n
-        return [w, tt + sn + mu * c, -tt / (2.0 * j), c]
-
-    return rhs
 
 
 def _event(fun, direction: float):
@@ -106,8 +70,6 @@ def integrate_phase(
         conserve energy (rolling, and sliding with f = 0). False: always DOP853.
     """
     if exact and (mode == ROLL or p.f == 0.0):
-        from core_grain.rolling_exact import exact_phase
-
         end = exact_phase(p, mode, t0, theta, w, omega, t_end, rtol)
         if end is not None:
             return end
@@ -131,7 +93,7 @@ def integrate_phase(
     ]
     reasons = ["takeoff", "hollow_fwd", "hollow_back"]
     if mode == ROLL:
-        rhs = _rhs_roll(mu, j)
+        rhs = rhs_roll(mu, j)
         k = 4.0 * j / (1.0 + 4.0 * j)
         events.append(
             _event(
@@ -145,7 +107,7 @@ def integrate_phase(
         reasons.append("slip")
         omega = 2.0 * w
     else:
-        rhs = _rhs_slide(mu, f, j, sigma)
+        rhs = rhs_slide(mu, f, j, sigma)
         if f > 0.0:
             # sigma * s > 0 while sliding, but it is 0 at t0 after a stick or a sticking
             # collision: a first step that brackets the slip's return to 0 would locate

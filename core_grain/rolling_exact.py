@@ -36,6 +36,7 @@ from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 from scipy.special import ellipkinc, ellipkm1
 
+from core_grain.contact_phase import ROLL, PhaseEnd, rhs_roll, rhs_slide
 from core_grain.params import GrainParams
 
 _N_SCAN = 24  # sub-intervals scanned for a sign change of the slip function
@@ -188,8 +189,6 @@ def exact_phase(
     rtol: float,
 ):
     """Energy-conserving contact phase from (theta, w); same result type as the ODE path."""
-    from core_grain.rolling import ROLL, PhaseEnd, _rhs_roll, _rhs_slide
-
     mu, j, th_h = p.mu, p.j, p.theta_h
     m = 1.0 + 4.0 * j if mode == ROLL else 1.0
     r, phi = math.hypot(1.0, mu), math.atan(mu)
@@ -200,7 +199,7 @@ def exact_phase(
     if abs(delta) < _SEPARATRIX:  # on the separatrix the clock loses its digits: use DOP853
         return None
     leg = _Leg(delta, r, m)
-    rhs = _rhs_roll(mu, j) if mode == ROLL else _rhs_slide(mu, 0.0, j, 0.0)
+    rhs = rhs_roll(mu, j) if mode == ROLL else rhs_slide(mu, 0.0, j, 0.0)
     y0 = [theta, w, 2.0 * w if mode == ROLL else omega, 0.0]
     s = (
         math.copysign(1.0, w)
