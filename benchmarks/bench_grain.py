@@ -31,12 +31,12 @@ from dataclasses import replace
 import numpy as np
 from _report import ms, sec, standalone, table, timed
 
+from core_grain.contact_phase import SLIDE
 from core_grain.integrator import simulate
 from core_grain.orbits import push_state
 from core_grain.params import GrainParams
-from core_grain.rolling import SLIDE
 from core_grain.sweeps import branches, transition_sweep, transitions_many
-from core_grain.transitions import Transitions, transitions
+from core_grain.transition_points import Transitions, transitions
 
 TITLE = "Single grain"
 

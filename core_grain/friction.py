@@ -44,7 +44,7 @@ from core_grain.integrator import simulate
 from core_grain.observables import coarse_velocity
 from core_grain.orbits import find_orbit, liquid_state, push_state
 from core_grain.params import J_SEED, GrainParams
-from core_grain.transitions import Transitions, transitions
+from core_grain.transition_points import Transitions, transitions
 
 #: Shear stresses of the transients of the seed's fig. 4a.
 SEED_MUS: tuple[float, ...] = (0.15, 0.30, 0.45)
@@ -69,7 +69,7 @@ class SteadyCurve:
     kind : tuple of str
         "periodic" (period-one orbit, polished fixed point), "period-k" or "irregular".
     mu_d, mu_inf, i_inf : float
-        Ends of the liquid branch (from :func:`core_grain.transitions.transitions`).
+        Ends of the liquid branch (from :func:`core_grain.transition_points.transitions`).
     status : str
         "converged" or "failed".
     message : str

@@ -14,7 +14,7 @@ mu_s(h) (:class:`continuum.laws.thickness`, ``kappa``).
 
 mu_d is found by scanning mu upward over (0, mu_s) for the first stable period-one
 liquid orbit reached from a push out of the hollow, then bisecting the lower end of the
-branch (:func:`core_grain.transitions.find_mu_d`) to ``tol_mu``. At large lam the
+branch (:func:`core_grain.transition_points.find_mu_d`) to ``tol_mu``. At large lam the
 liquid window mu_d < mu < mu_inf is narrow and a coarse scan can miss it: such points
 come back with status "no-liquid", never a silent NaN.
 """
@@ -29,7 +29,7 @@ import numpy as np
 
 from core_grain.orbits import liquid_state
 from core_grain.params import J_SEED, GrainParams
-from core_grain.transitions import find_mu_d
+from core_grain.transition_points import find_mu_d
 
 
 @dataclass(frozen=True)

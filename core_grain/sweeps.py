@@ -11,7 +11,7 @@ import numpy as np
 
 from core_grain.orbits import PeriodicOrbit, branch4, equilibria
 from core_grain.params import GrainParams
-from core_grain.transitions import Transitions, liquid_branch, transitions
+from core_grain.transition_points import Transitions, liquid_branch, transitions
 
 
 def branches(p: GrainParams, mus: Iterable[float], tol: float = 1e-10) -> list[PeriodicOrbit]:

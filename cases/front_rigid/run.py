@@ -3,7 +3,7 @@
 A uniform flow of thickness h_inf is fed at the top of a rough incline and runs onto the
 dry plane. With the basal friction of this project's rheology (capped at mu_inf where
 grains are ejected, docs/fronts.md) the front settles into a wave of constant speed c and
-shape, computed independently by ODE integration (continuum.fronts.travelling_wave). The
+shape, computed independently by ODE integration (continuum.fronts.wave). The
 case runs continuum.fronts.scenarios.rigid_front on several grids and compares the front
 speed, the shape and the front slope with the wave. About 13 s at full resolution, 4 s
 with --fast (measured: BENCHMARKS.md, "Teaching cases").

@@ -26,7 +26,7 @@ from core_grain.integrator import Trajectory, simulate
 from core_grain.orbits import PeriodicOrbit, push_state
 from core_grain.params import GrainParams
 from core_grain.sweeps import branches
-from core_grain.transitions import Transitions, transitions
+from core_grain.transition_points import Transitions, transitions
 from granflow.case_runner import Parameter
 
 # Parameters (values and [fast] overrides in case.toml)

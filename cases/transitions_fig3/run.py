@@ -3,7 +3,7 @@
 Shows how the ends of the liquid branch move with the contact parameters: mu_d(f) at
 e = 0 (fig. 3a), mu_d(e) and mu_inf(e) at f = 0.25 (fig. 3b), and I_d(e), I_inf(e)
 (fig. 3c), with the triple point e* above which no liquid state exists. Each point is one
-call of core_grain.transitions (bisections on the existence of the liquid state and a fit
+call of core_grain.transition_points (bisections on the existence of the liquid state and a fit
 of eq. (3)). The points run on one
 local process per core (``workers``); the results do not depend on their number.
 
@@ -24,7 +24,7 @@ import numpy as np
 
 from core_grain.params import GrainParams
 from core_grain.sweeps import transitions_many, triple_point
-from core_grain.transitions import Transitions
+from core_grain.transition_points import Transitions
 from granflow.case_runner import Parameter
 
 # Parameters (values and [fast] overrides in case.toml)

@@ -65,7 +65,7 @@ _PRESSURES = ("modified", "hydrostatic")
 ExchangeClosure = Literal["stress", "slope"]
 _EXCHANGES = ("stress", "slope")
 
-#: Single-grain transitions for (e, f), computed by ``core_grain.transitions``
+#: Single-grain transitions for (e, f), computed by ``core_grain.transition_points``
 #: (commit af173dd, tol_mu = 1e-6; I_d and dmu from its fit of the seed's eq. (3)),
 #: stored because the computation takes 3-20 s. tests/continuum/test_fronts.py
 #: checks the table against a live computation. :func:`params_from_grain`
@@ -189,7 +189,7 @@ def params_from_grain(grain: Any, **kwargs: Any) -> FrontRheology:
     """The front rheology of the single grain ``grain`` (a core_grain GrainParams).
 
     Uses the stored table for tabulated (e, f) with the seed's j and lam, and
-    otherwise runs ``core_grain.transitions.transitions(grain)`` (seconds).
+    otherwise runs ``core_grain.transition_points.transitions(grain)`` (seconds).
     Extra keyword arguments go to :class:`FrontRheology`.
 
     Raises
@@ -200,7 +200,7 @@ def params_from_grain(grain: Any, **kwargs: Any) -> FrontRheology:
     key = (float(grain.e), float(grain.f))
     if key in ILLUSTRATIVE and grain.j == 1.0 / 20.0 and grain.lam == 1.0:
         return illustrative_rheology(*key, **kwargs)
-    from core_grain.transitions import transitions
+    from core_grain.transition_points import transitions
 
     tr = transitions(grain)
     if tr.status != "converged" or not tr.mu_inf > tr.mu_d:

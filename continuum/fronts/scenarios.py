@@ -3,7 +3,7 @@ r"""The two front scenarios of docs/fronts.md (section 7), runnable from the API
 1. :func:`rigid_front`: a uniform flow of thickness h_inf fed at x = 0 runs down a
    rigid rough incline (no bed, no exchange) and its front reaches a travelling
    wave (Pouliquen 1999, Phys. Fluids 11, 1956). Compared with the independent
-   ODE solution of :mod:`continuum.fronts.travelling_wave`.
+   ODE solution of :mod:`continuum.fronts.wave`.
 2. :func:`erodible_front`: a static layer of thickness H on the incline, at a
    slope mu_d < tan(alpha) < min(mu_s, mu_inf) (metastable: it stays at rest
    unless disturbed), is fed at the top or triggered by releasing a patch of
@@ -25,7 +25,7 @@ import numpy as np
 from continuum.fronts.measure import FrontMeasurement, measure_front
 from continuum.fronts.model import FrontModel, FrontRheology
 from continuum.fronts.scheme import Boundaries, FrontRun, Grid, SchemeOptions, solve
-from continuum.fronts.travelling_wave import TravellingWave, travelling_wave
+from continuum.fronts.wave import TravellingWave, travelling_wave
 
 Trigger = Literal["feed", "release"]
 

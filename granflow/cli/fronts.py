@@ -82,7 +82,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=float,
         default=0.0,
         help=f"restitution; stored (e, f): {keys}; others are computed by "
-        "core_grain.transitions (seconds)",
+        "core_grain.transition_points (seconds)",
     )
     g.add_argument("--f", type=float, default=0.0, help="contact friction")
     for name in ("mu-d", "dmu", "i-d", "mu-inf", "mu-s"):
@@ -131,7 +131,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def rheology_from_args(args: argparse.Namespace) -> FrontRheology:
-    # tabulated (e, f) are instant; others run core_grain.transitions (seconds)
+    # tabulated (e, f) are instant; others run core_grain.transition_points (seconds)
     base = params_from_grain(GrainParams(e=args.e, f=args.f))
     law = base.law
     assert isinstance(law, ExponentialLaw)

@@ -59,7 +59,7 @@ def _params(args, mu: float = 0.3) -> GrainParams:
 
 
 def _cmd_transitions(args) -> int:
-    from core_grain.transitions import transitions
+    from core_grain.transition_points import transitions
 
     p = _params(args)
     with busy("transitions", args.quiet):  # no progress hook: elapsed time
@@ -87,7 +87,7 @@ def _cmd_branches(args) -> int:
     with busy("branches", args.quiet):  # no progress hook: elapsed time
         rows = branches(p, mus)
         if args.plot:  # mu_d and mu_inf marked on the figure, as in the case (~0.3 s)
-            from core_grain.transitions import transitions
+            from core_grain.transition_points import transitions
 
             tr = transitions(p)
     columns = ("branch", "mu", "v", "phi", "stable", "multiplier")

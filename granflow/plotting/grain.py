@@ -28,7 +28,7 @@ from matplotlib.ticker import FixedLocator, FormatStrFormatter, NullFormatter
 from core_grain.integrator import Trajectory
 from core_grain.orbits import PeriodicOrbit
 from core_grain.params import GrainParams
-from core_grain.transitions import Transitions, eq3_velocity
+from core_grain.transition_points import Transitions, eq3_velocity
 
 BRANCH_COLORS = {1: "tab:blue", 2: "tab:purple", 3: "tab:green", 4: "tab:red"}
 _SAVE_FORMATS = (".png", ".svg", ".pdf")

@@ -13,7 +13,7 @@ Registered computations:
 * ``grain.liquid_state``: forward run of the single grain from a push and the
   classification of its long-time state (core_grain.orbits.liquid_state);
 * ``grain.transitions``: mu_s, mu_d, mu_inf, I_d, dmu, I_inf for one (e, f, j, lam)
-  (core_grain.transitions.transitions);
+  (core_grain.transition_points.transitions);
 * ``grain.gas``: ensemble-averaged acceleration of the gaseous grain from random
   starts drawn from the point's seed (core_grain.gas.gas_point);
 * ``continuum.incline``: steady inclined plane with a mu(I) law and an optional
@@ -170,7 +170,7 @@ def transitions_task(params: Mapping[str, Any], seed: np.random.SeedSequence) ->
     The grain's mu is irrelevant (each transition is a value of mu). "no-liquid"
     (above the triple point) is a result, status "ok"; the core's "failed" is "failed".
     """
-    from core_grain.transitions import transitions
+    from core_grain.transition_points import transitions
 
     p = _grain({**params, "mu": 0.3})
     tr = transitions(
@@ -507,7 +507,7 @@ def _front_params() -> tuple[Param, ...]:
             "float",
             0.0,
             "restitution of the single grain giving the rheology; (e, f) = (0, 0) and "
-            "(0.5, 0.25) are tabulated (instant), others run core_grain.transitions (seconds)",
+            "(0.5, 0.25) are tabulated (instant), others run core_grain.transition_points (seconds)",
         ),
         Param("f", "float", 0.0, "contact friction of the single grain"),
         *(
@@ -768,8 +768,8 @@ register(
             Param("fit_fraction", "float", 0.5, "part of the liquid branch fitted by eq. (3)"),
             Param("n_fit", "int", 12, "orbits in the eq. (3) fit"),
         ),
-        "mu_s, mu_d, mu_inf, I_d, dmu, I_inf of the grain model (core_grain.transitions)",
-        modules=("core_grain.transitions",),
+        "mu_s, mu_d, mu_inf, I_d, dmu, I_inf of the grain model (core_grain.transition_points)",
+        modules=("core_grain.transition_points",),
     )
 )
 register(

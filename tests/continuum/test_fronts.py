@@ -20,7 +20,7 @@ from continuum.fronts.model import (
 )
 from continuum.fronts.scenarios import erodible_front, rigid_front
 from continuum.fronts.scheme import Boundaries, Grid, SchemeOptions, Solver, State, solve
-from continuum.fronts.travelling_wave import travelling_wave
+from continuum.fronts.wave import travelling_wave
 from continuum.laws.rheology import ExponentialLaw
 from core_grain.params import GrainParams
 from granflow.cli import main
@@ -121,7 +121,7 @@ def test_bad_parameters_are_rejected_with_names() -> None:
 
 
 def test_stored_transitions_match_core_grain() -> None:
-    from core_grain.transitions import transitions
+    from core_grain.transition_points import transitions
 
     tr = transitions(GrainParams(e=0.0, f=0.0))
     rh = params_from_grain(GrainParams(e=0.0, f=0.0))
@@ -132,7 +132,7 @@ def test_stored_transitions_match_core_grain() -> None:
 
 @pytest.mark.slow
 def test_stored_transitions_match_core_grain_other() -> None:
-    from core_grain.transitions import transitions
+    from core_grain.transition_points import transitions
 
     tr = transitions(GrainParams(e=0.5, f=0.25))
     rh = params_from_grain(GrainParams(e=0.5, f=0.25))

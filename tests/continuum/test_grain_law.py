@@ -43,9 +43,9 @@ def test_law_inverse_gives_the_grain_velocity(law00):
 
 
 def test_eq6_is_eq3_inverted(law00):
-    # eq. (3) fitted in v by core_grain.transitions and eq. (6) fitted in mu here are the
+    # eq. (3) fitted in v by core_grain.transition_points and eq. (6) fitted in mu here are the
     # same relation: their dmu and I_d agree within a few per cent
-    from core_grain.transitions import transitions
+    from core_grain.transition_points import transitions
 
     law, _ = law00
     t = transitions(GrainParams(), n_fit=8)

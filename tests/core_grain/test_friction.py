@@ -6,7 +6,7 @@ import pytest
 from core_grain.friction import collapse, steady_curve, transient, transients
 from core_grain.orbits import liquid_state
 from core_grain.params import GrainParams
-from core_grain.transitions import transitions
+from core_grain.transition_points import transitions
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import pytest
 
 from core_grain.params import GrainParams
 from core_grain.sweeps import transitions_many
-from core_grain.transitions import transitions
+from core_grain.transition_points import transitions
 
 POINTS = [GrainParams(e=0.0, f=0.0), GrainParams(e=0.0, f=0.0, lam=1.2)]
 

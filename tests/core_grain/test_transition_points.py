@@ -16,7 +16,7 @@ from core_grain.observables import coarse_velocity
 from core_grain.orbits import branch4_exact, equilibria, liquid_state, push_state
 from core_grain.params import GrainParams
 from core_grain.sweeps import branches
-from core_grain.transitions import eq3_velocity, transitions
+from core_grain.transition_points import eq3_velocity, transitions
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "lammps"
 

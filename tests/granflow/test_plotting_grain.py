@@ -10,7 +10,7 @@ import pytest
 from core_grain.integrator import simulate
 from core_grain.orbits import PeriodicOrbit, push_state
 from core_grain.params import GrainParams
-from core_grain.transitions import Transitions
+from core_grain.transition_points import Transitions
 from granflow.plotting import grain as plotting
 
 

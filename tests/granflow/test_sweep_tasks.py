@@ -89,7 +89,7 @@ def test_registry_parameters_are_documented():
 
 def test_transitions_point_is_the_core_result():
     from core_grain.params import GrainParams
-    from core_grain.transitions import transitions
+    from core_grain.transition_points import transitions
 
     rec = run_point("grain.transitions", {"e": 0.0, "f": 0.0}, 0, 0)
     tr = transitions(GrainParams(e=0.0, f=0.0))
