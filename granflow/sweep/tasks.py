@@ -507,7 +507,8 @@ def _front_params() -> tuple[Param, ...]:
             "float",
             0.0,
             "restitution of the single grain giving the rheology; (e, f) = (0, 0) and "
-            "(0.5, 0.25) are tabulated (instant), others run core_grain.transition_points (seconds)",
+            "(0.5, 0.25) are tabulated (instant),"
+            " others run core_grain.transition_points (seconds)",
         ),
         Param("f", "float", 0.0, "contact friction of the single grain"),
         *(
