@@ -11,7 +11,8 @@ import sys
 from pathlib import Path
 
 from granflow import case_runner as cr
-from granflow.cli.options import StepProgress, json_safe
+from granflow.cli.options import json_safe
+from granflow.progress import StepProgress
 
 _EXAMPLES = """\
 Examples:

@@ -20,12 +20,8 @@ from continuum.fronts.scenarios import ScenarioResult, erodible_front, rigid_fro
 from continuum.fronts.scheme import SchemeOptions
 from continuum.laws.rheology import ExponentialLaw
 from core_grain.params import GrainParams
-from granflow.cli.options import (
-    TimeProgress,
-    add_thickness_options,
-    json_safe,
-    thickness_from_args,
-)
+from granflow.cli.options import add_thickness_options, json_safe, thickness_from_args
+from granflow.progress import TimeProgress
 
 _FRONT_EXAMPLES = """\
 Examples:

@@ -19,7 +19,8 @@ import sys
 import numpy as np
 
 from core_grain.params import J_SEED, GrainParams
-from granflow.cli.options import StepProgress, TimeProgress, busy, json_safe
+from granflow.cli.options import json_safe
+from granflow.progress import StepProgress, TimeProgress, busy
 
 _FMT = argparse.RawDescriptionHelpFormatter
 

@@ -19,7 +19,8 @@ import sys
 
 from core_grain.params import J_SEED
 from granflow.cli.grain import parse_range
-from granflow.cli.options import busy, json_safe, progress_bar
+from granflow.cli.options import json_safe
+from granflow.progress import busy, progress_bar
 
 
 def _print_json(obj) -> None:

@@ -39,7 +39,6 @@ from continuum.laws.thickness import bind_thickness, law_at_thickness
 from continuum.material import Material
 from granflow.cli import UsageError
 from granflow.cli.options import (
-    TimeProgress,
     add_law_options,
     add_material_options,
     add_output_options,
@@ -50,6 +49,7 @@ from granflow.cli.options import (
     material_from_args,
     thickness_from_args,
 )
+from granflow.progress import TimeProgress
 
 _COLUMNS = ("t", "alpha_deg", "state", "z", "z_over_d", "u", "u_over_sqrt_gd")
 

@@ -392,7 +392,7 @@ def test_bad_user_file_for_a_real_case_exit_2(tmp_path, monkeypatch, capsys):
 
 def test_case_progress_bar_on_stderr_unless_quiet(capsys):
     # the same tqdm bar as every other command: on stderr, off with --quiet
-    from granflow.cli.options import StepProgress
+    from granflow.progress import StepProgress
 
     with StepProgress("toy", quiet=False) as bar:
         bar(1, 2, "step one")
