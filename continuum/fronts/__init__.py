@@ -1,0 +1,32 @@
+"""Avalanche fronts: a depth-averaged flowing layer over a rigid or erodible bed.
+
+The front slopes are selected at mu_d and mu_inf of the single grain (Andreotti 2007,
+EPL 79, 34001). Scenarios: :func:`rigid_front` (feed or release on a rigid incline,
+compared with the :func:`travelling_wave` of the same model) and :func:`erodible_front`
+(a front on an erodible pile) -> :class:`ScenarioResult`. The rheology of a front is a
+:class:`FrontRheology`, built from the grain by :func:`params_from_grain`, and the
+model it drives is a :class:`FrontModel`; the scheme's
+options are :class:`SchemeOptions`; :func:`measure_front` measures a run.
+"""
+
+from __future__ import annotations
+
+from core_grain._lazy import lazy_exports
+
+_WHERE = {
+    "FrontRheology": ".model",
+    "FrontModel": ".model",
+    "params_from_grain": ".model",
+    "rigid_front": ".scenarios",
+    "erodible_front": ".scenarios",
+    "ScenarioResult": ".scenarios",
+    "SchemeOptions": ".scheme",
+    "measure_front": ".measure",
+    "FrontMeasurement": ".measure",
+    "travelling_wave": ".wave",
+    "TravellingWave": ".wave",
+}
+
+__all__ = sorted(_WHERE)
+
+__getattr__, __dir__ = lazy_exports(__name__, _WHERE)

@@ -1,1 +1,35 @@
-"""Constitutive laws of the continuum: mu(I), the thickness laws, the grain-derived law, fits."""
+"""Constitutive laws of the continuum (Andreotti 2007, EPL 79, 34001, eq. (6) and its kin).
+
+* mu(I) laws: :class:`ExponentialLaw` (the seed's eq. (6),
+  mu = mu_d + dmu exp(-I_d / I)), :class:`JopLaw` (Jop, Forterre & Pouliquen 2006,
+  mu = mu_s + (mu_2 - mu_s) / (1 + I_0 / I)), the :class:`FrictionLaw` protocol and
+  :func:`inertial_number` I = gamma_dot d sqrt(rho_p / P);
+* thickness laws mu_s(h), mu_d(h) = kappa mu_s(h): :class:`ForterrePouliquen`,
+  :class:`PouliquenExponential`, :class:`TabulatedThickness`, :class:`NoThickness`;
+* the law derived from the single grain: :func:`exponential_law_from_grain`;
+* weighted fits of a law to mu(I) data: :func:`fit_law` -> :class:`FitResult`.
+"""
+
+from __future__ import annotations
+
+from core_grain._lazy import lazy_exports
+
+_WHERE = {
+    "FrictionLaw": ".rheology",
+    "ExponentialLaw": ".rheology",
+    "JopLaw": ".rheology",
+    "inertial_number": ".rheology",
+    "ThicknessLaw": ".thickness",
+    "ForterrePouliquen": ".thickness",
+    "PouliquenExponential": ".thickness",
+    "TabulatedThickness": ".thickness",
+    "NoThickness": ".thickness",
+    "exponential_law_from_grain": ".from_grain",
+    "GrainLawReport": ".from_grain",
+    "fit_law": ".fitting",
+    "FitResult": ".fitting",
+}
+
+__all__ = sorted(_WHERE)
+
+__getattr__, __dir__ = lazy_exports(__name__, _WHERE)
