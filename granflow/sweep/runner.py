@@ -181,10 +181,36 @@ def run_sweep(
         Bad ``workers``, ``out`` holding another sweep or locked by a running one,
         an unreachable scheduler or workers without granflow.
     """
-    from tqdm import tqdm
-
     t0 = time.perf_counter()
     out = Path(out)
+    _check_arguments(workers, scheduler, executor)
+    store = SweepStore(out, spec, resume=resume)
+    with _lock(out):
+        plan = _plan(spec, store, retry_failed=retry_failed, max_points=max_points)
+        ex = _open_executor(
+            spec, plan.todo, workers=workers, scheduler=scheduler, executor=executor
+        )
+        # closed in this order on the way out, also on an error: the bar, then the executor
+        with ex, _Tally(spec, store, plan, quiet) as tally:
+            flight = _InFlight(spec, ex, plan.todo, tally.finish)
+            while flight.busy:
+                flight.fill()
+                flight.collect()
+        nc = str(store.write_netcdf()) if netcdf else None
+    return _summary(spec, out, nc, tally, plan, ex.label, t0)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """What a run computes: ``todo``, in index order; ``skipped`` points found finished."""
+
+    todo: list[int]
+    counts: dict[str, int]  # the records found finished, by status
+    skipped: int
+
+
+def _check_arguments(workers: int | None, scheduler: str | None, executor: Executor | None) -> None:
+    """ValueError for a bad ``workers``, or for both a scheduler and an executor."""
     if sum(x is not None for x in (scheduler, executor)) > 1:
         msg = "give at most one of scheduler and executor"
         raise ValueError(msg)
@@ -193,44 +219,101 @@ def run_sweep(
     ):
         msg = f"workers={workers!r} is out of range: workers must be an integer >= 0"
         raise ValueError(msg)
-    store = SweepStore(out, spec, resume=resume)
-    with _lock(out):
-        done = store.finished()
-        if retry_failed:
-            redo = {r["index"] for r in store.records() if r["status"] != "ok"}
-            done -= redo
-        todo = [i for i in range(spec.size) if i not in done]
-        if max_points is not None:
-            todo = todo[: max(0, int(max_points))]
-        counts = {"ok": 0, "failed": 0, "error": 0, "crashed": 0}
-        for r in store.records():
-            if r["index"] in done:
-                counts[r["status"]] += 1
-        skipped = len(done)
 
-        preload = get_computation(spec.computation).modules
-        client = None
-        owned: ProcessPoolExecutor | None = None
-        n_local = 0
-        if executor is not None:
-            ex, label, slots = executor, type(executor).__name__, 2 * (os.cpu_count() or 1)
-        elif scheduler is not None:
-            client = _connect(scheduler)
-            ex = client.get_executor()
-            nthreads = sum(client.nthreads().values()) or 1
-            label, slots = f"dask {scheduler} ({nthreads} threads)", 2 * nthreads
-        elif not todo:
-            ex, label, slots = _Serial(), "none (nothing to compute)", 1
-        elif workers == 0:
-            ex, label, slots = _Serial(), "serial (in process)", 1
-        else:
-            n_local = workers or os.cpu_count() or 1
-            owned = ex = _pool(n_local, preload)
-            label, slots = f"{n_local} local processes", 2 * n_local
 
-        bar = tqdm(
+def _plan(
+    spec: SweepSpec, store: SweepStore, *, retry_failed: bool, max_points: int | None
+) -> _Plan:
+    """The points with no record (with ``retry_failed`` also those not "ok"), at most
+    ``max_points`` of them, and the counts of the records kept as finished."""
+    records = list(store.records())
+    done = store.finished()
+    if retry_failed:
+        done -= {r["index"] for r in records if r["status"] != "ok"}
+    todo = [i for i in range(spec.size) if i not in done]
+    if max_points is not None:
+        todo = todo[: max(0, int(max_points))]
+    counts = {"ok": 0, "failed": 0, "error": 0, "crashed": 0}
+    for r in records:
+        if r["index"] in done:
+            counts[r["status"]] += 1
+    return _Plan(todo, counts, len(done))
+
+
+@dataclass
+class _Executor:
+    """The executor of a run, its label, its slots (tasks kept in flight) and what the
+    run opened and so closes: a local process pool (``pool``, rebuilt when it breaks)
+    or a Dask client. An executor passed in is neither rebuilt nor shut down."""
+
+    executor: Executor
+    label: str
+    slots: int
+    pool: ProcessPoolExecutor | None = None
+    client: Any = None  # a dask.distributed Client
+    n_local: int = 0
+    preload: tuple[str, ...] = ()
+
+    def rebuild(self) -> None:
+        """Shut the broken local pool down and start a new one of the same size."""
+        assert self.pool is not None
+        self.pool.shutdown(wait=True, cancel_futures=True)
+        self.pool = self.executor = _pool(self.n_local, self.preload)
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+        if self.client is not None:
+            self.client.close()
+
+    def __enter__(self) -> _Executor:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+
+def _open_executor(
+    spec: SweepSpec,
+    todo: list[int],
+    *,
+    workers: int | None,
+    scheduler: str | None,
+    executor: Executor | None,
+) -> _Executor:
+    """The given executor, else a Dask client's, else serial (``workers=0`` or nothing
+    to compute), else a pool of ``workers`` local processes (default: one per core)."""
+    preload = get_computation(spec.computation).modules
+    if executor is not None:
+        return _Executor(executor, type(executor).__name__, 2 * (os.cpu_count() or 1))
+    if scheduler is not None:
+        client = _connect(scheduler)
+        dask_ex = client.get_executor()
+        nthreads = sum(client.nthreads().values()) or 1
+        label = f"dask {scheduler} ({nthreads} threads)"
+        return _Executor(dask_ex, label, 2 * nthreads, client=client)
+    if not todo:
+        return _Executor(_Serial(), "none (nothing to compute)", 1)
+    if workers == 0:
+        return _Executor(_Serial(), "serial (in process)", 1)
+    n = workers or os.cpu_count() or 1
+    pool = _pool(n, preload)
+    return _Executor(pool, f"{n} local processes", 2 * n, pool=pool, n_local=n, preload=preload)
+
+
+class _Tally:
+    """Writes each record as it arrives, counts the records by status and the points
+    computed by this run, and shows them on a progress bar (erased on close)."""
+
+    def __init__(self, spec: SweepSpec, store: SweepStore, plan: _Plan, quiet: bool) -> None:
+        from tqdm import tqdm
+
+        self.size, self.store = spec.size, store
+        self.counts = dict(plan.counts)
+        self.computed = 0
+        self.bar = tqdm(
             total=spec.size,
-            initial=skipped,
+            initial=plan.skipped,
             disable=quiet,
             file=sys.stderr,
             unit="pt",
@@ -238,117 +321,155 @@ def run_sweep(
             dynamic_ncols=True,
             leave=False,  # erased when done, like every granflow bar; a summary follows
         )
-        computed = 0
 
-        def finish(rec: dict[str, Any]) -> None:
-            nonlocal computed
-            store.write(rec)
-            counts[rec["status"]] += 1
-            computed += 1
-            bar.set_postfix(
-                done=sum(counts.values()),
-                failed=counts["failed"] + counts["error"] + counts["crashed"],
-                remaining=spec.size - sum(counts.values()),
-                refresh=False,
-            )
-            bar.update(1)
+    def finish(self, rec: dict[str, Any]) -> None:
+        """Store one point's record and count it."""
+        self.store.write(rec)
+        self.counts[rec["status"]] += 1
+        self.computed += 1
+        self.bar.set_postfix(
+            done=sum(self.counts.values()),
+            failed=self.counts["failed"] + self.counts["error"] + self.counts["crashed"],
+            remaining=self.size - sum(self.counts.values()),
+            refresh=False,
+        )
+        self.bar.update(1)
 
-        queue = deque(todo)
-        suspects: deque[int] = deque()  # in flight when a process pool broke
-        pending: dict[Future, int] = {}
-        solo = False  # a suspect runs alone: nothing else is submitted meanwhile
-        rebuilds = 0  # consecutive pool breaks with no point in flight
+    def __enter__(self) -> _Tally:
+        return self
 
-        def pool_broke(in_flight: list[int]) -> None:
-            """Rebuild a broken process pool; isolate the points that were in flight."""
-            nonlocal owned, ex, rebuilds
-            for fut, i in list(pending.items()):  # a broken pool fails all but the finished
-                if fut.done() and not fut.cancelled() and fut.exception() is None:
-                    finish(fut.result())
-                else:
-                    in_flight.append(i)
-            pending.clear()
-            if owned is None:
-                for i in in_flight:
-                    finish(_crash_record(i, "the executor broke while computing it"))
-                msg = "the executor broke (a worker died); finished points are saved"
-                raise RuntimeError(msg)
-            rebuilds = rebuilds + 1 if not in_flight else 0
-            if rebuilds > 3:  # broke with nothing running, again and again: give up
-                msg = "the local worker pool keeps breaking with no point running"
-                raise RuntimeError(msg)
-            owned.shutdown(wait=True, cancel_futures=True)
-            owned = ex = _pool(n_local, preload)
-            if len(in_flight) == 1:  # it ran alone: it is the one that kills its worker
-                finish(_crash_record(in_flight[0], "the worker process died computing it"))
-            else:
-                suspects.extend(sorted(in_flight))
+    def __exit__(self, *exc_info: object) -> None:
+        self.bar.close()
 
-        def submit(i: int, origin: deque[int]) -> bool:
-            try:
-                fut = ex.submit(run_point, spec.computation, spec.point(i), spec.seed, i)
-            except BrokenProcessPool:  # the pool broke since the last wait
-                origin.appendleft(i)  # it never ran
-                pool_broke([])
-                return False
-            pending[fut] = i
-            return True
 
+class _InFlight:
+    """The points still to compute and those in flight on an executor that may break.
+
+    Queued points are kept up to ``slots`` in flight. When a local pool breaks, the
+    points that were in flight become suspects and run again one at a time (``solo``:
+    nothing else is submitted meanwhile), so that the one that kills its worker is
+    recorded as "crashed" and the others are computed.
+    """
+
+    def __init__(
+        self,
+        spec: SweepSpec,
+        ex: _Executor,
+        todo: list[int],
+        finish: Callable[[dict[str, Any]], None],
+    ) -> None:
+        self.spec, self.ex, self.finish = spec, ex, finish
+        self.queue = deque(todo)
+        self.suspects: deque[int] = deque()  # in flight when a process pool broke
+        self.pending: dict[Future, int] = {}
+        self.solo = False  # a suspect runs alone: nothing else is submitted meanwhile
+        self.rebuilds = 0  # consecutive pool breaks with no point in flight
+
+    @property
+    def busy(self) -> bool:
+        """Points remain queued, suspected or in flight."""
+        return bool(self.queue or self.suspects or self.pending)
+
+    def fill(self) -> None:
+        """Submit the next suspect alone once nothing is in flight, else queued points
+        until the slots are full."""
+        if not self.pending:
+            self.solo = False
+        if self.suspects and not self.pending:
+            self.solo = self.submit(self.suspects.popleft(), self.suspects)
+        while (
+            self.queue and not self.suspects and not self.solo and len(self.pending) < self.ex.slots
+        ):
+            if not self.submit(self.queue.popleft(), self.queue):
+                break
+
+    def submit(self, i: int, origin: deque[int]) -> bool:
+        """Submit point ``i``; False if the pool broke meanwhile (``i`` back in ``origin``)."""
         try:
-            while queue or suspects or pending:
-                if not pending:
-                    solo = False
-                if suspects and not pending:
-                    solo = submit(suspects.popleft(), suspects)
-                while queue and not suspects and not solo and len(pending) < slots:
-                    if not submit(queue.popleft(), queue):
-                        break
-                if not pending:
-                    continue
-                finished, _ = wait(list(pending), return_when=FIRST_COMPLETED)
-                broken: list[int] = []
-                for fut in finished:
-                    i = pending.pop(fut)
-                    try:
-                        rec = fut.result()
-                    except BrokenProcessPool:
-                        broken.append(i)
-                    except Exception as exc:  # e.g. dask KilledWorker: recorded, not lost
-                        finish(_crash_record(i, f"{type(exc).__name__}: {exc}"))
-                    else:
-                        finish(rec)
-                if broken:
-                    pool_broke(broken)
-        finally:
-            bar.close()
-            if owned is not None:
-                owned.shutdown(wait=True, cancel_futures=True)
-            if client is not None:
-                client.close()
+            fut = self.ex.executor.submit(
+                run_point, self.spec.computation, self.spec.point(i), self.spec.seed, i
+            )
+        except BrokenProcessPool:  # the pool broke since the last wait
+            origin.appendleft(i)  # it never ran
+            self.pool_broke([])
+            return False
+        self.pending[fut] = i
+        return True
 
-        pending_n = spec.size - sum(counts.values())
-        nc = str(store.write_netcdf()) if netcdf else None
-    status = "complete" if pending_n == 0 else "incomplete"
+    def collect(self) -> None:
+        """Wait for at least one point in flight and record every finished one."""
+        if not self.pending:
+            return
+        finished, _ = wait(list(self.pending), return_when=FIRST_COMPLETED)
+        broken: list[int] = []
+        for fut in finished:
+            i = self.pending.pop(fut)
+            try:
+                rec = fut.result()
+            except BrokenProcessPool:
+                broken.append(i)
+            except Exception as exc:  # e.g. dask KilledWorker: recorded, not lost
+                self.finish(_crash_record(i, f"{type(exc).__name__}: {exc}"))
+            else:
+                self.finish(rec)
+        if broken:
+            self.pool_broke(broken)
+
+    def pool_broke(self, in_flight: list[int]) -> None:
+        """Rebuild a broken process pool; isolate the points that were in flight.
+
+        RuntimeError if the executor is not ours (its points in flight recorded as
+        "crashed") or if our pool keeps breaking with no point in flight.
+        """
+        for fut, i in list(self.pending.items()):  # a broken pool fails all but the finished
+            if fut.done() and not fut.cancelled() and fut.exception() is None:
+                self.finish(fut.result())
+            else:
+                in_flight.append(i)
+        self.pending.clear()
+        if self.ex.pool is None:
+            for i in in_flight:
+                self.finish(_crash_record(i, "the executor broke while computing it"))
+            msg = "the executor broke (a worker died); finished points are saved"
+            raise RuntimeError(msg)
+        self.rebuilds = self.rebuilds + 1 if not in_flight else 0
+        if self.rebuilds > 3:  # broke with nothing running, again and again: give up
+            msg = "the local worker pool keeps breaking with no point running"
+            raise RuntimeError(msg)
+        self.ex.rebuild()
+        if len(in_flight) == 1:  # it ran alone: it is the one that kills its worker
+            self.finish(_crash_record(in_flight[0], "the worker process died computing it"))
+        else:
+            self.suspects.extend(sorted(in_flight))
+
+
+def _summary(
+    spec: SweepSpec, out: Path, nc: str | None, tally: _Tally, plan: _Plan, label: str, t0: float
+) -> SweepSummary:
+    """The summary of a run from its final counts."""
+    counts = tally.counts
+    done = sum(counts.values())
+    pending = spec.size - done
     failed = counts["failed"] + counts["error"] + counts["crashed"]
     message = (
-        f"{sum(counts.values())}/{spec.size} points done ({failed} failed), "
-        f"{computed} computed in this run, {skipped} found finished"
+        f"{done}/{spec.size} points done ({failed} failed), "
+        f"{tally.computed} computed in this run, {plan.skipped} found finished"
     )
     return SweepSummary(
         out=str(out),
         netcdf=nc,
         computation=spec.computation,
         points=spec.size,
-        computed=computed,
-        skipped=skipped,
+        computed=tally.computed,
+        skipped=plan.skipped,
         ok=counts["ok"],
         failed=counts["failed"],
         error=counts["error"],
         crashed=counts["crashed"],
-        pending=pending_n,
+        pending=pending,
         executor=label,
         elapsed_s=time.perf_counter() - t0,
-        status=status,
+        status="complete" if pending == 0 else "incomplete",
         message=message,
     )
 
