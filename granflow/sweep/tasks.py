@@ -620,9 +620,22 @@ def front_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outpu
     A slope that is not measured is NaN and its status says why. A run that stops
     before t_end (or a travelling wave that fails) is "failed".
     """
-    from continuum.fronts.scenarios import erodible_front, rigid_front
-    from continuum.fronts.scheme import SchemeOptions
+    _check_front_params(params)
+    rheology = _front_rheology(params)
+    res, layer = _front_scenario(params, rheology)
+    out: Outputs = {
+        "solver_status": "completed" if res.run.status == 0 else "failed",
+        **_front_measurement(res.measurement, params["scenario"]),
+        **_front_run(res),
+        **_front_rheology_used(rheology, layer),
+        **_front_wave(res),
+    }
+    status = "ok" if res.status == 0 else "failed"
+    return {**out, "status": status, "reason": _front_reason(res)}
 
+
+def _check_front_params(params: Mapping[str, Any]) -> None:
+    """ValueError for a parameter given that the scenario (and trigger) does not use."""
     given = params.get("_given", ())
     scenario = params["scenario"]
     stray = [k for k in (_ERODIBLE_ONLY if scenario == "rigid" else _RIGID_ONLY) if k in given]
@@ -635,56 +648,54 @@ def front_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outpu
         if scenario == "erodible":
             msg += f" with trigger={params['trigger']!r}"
         raise ValueError(msg)
-    rheology = _front_rheology(params)
-    opts = SchemeOptions(cfl=params["cfl"], order=params["order"])
+
+
+def _front_scenario(params: Mapping[str, Any], rheology: Any) -> tuple[Any, float]:
+    """Run the rigid or erodible scenario; its result and the layer that sets mu_d
+    (h_inf or the bed). NaN ``t_end``: the scenario's default end time."""
+    from continuum.fronts.scenarios import erodible_front, rigid_front
+    from continuum.fronts.scheme import SchemeOptions
+
     length, t_end = float(params["length"]), float(params["t_end"])
     common = {
         "alpha_deg": params["alpha_deg"],
         "length": length,
         "cells": params["cells"],
-        "options": opts,
+        "options": SchemeOptions(cfl=params["cfl"], order=params["order"]),
         "n_snapshots": params["n_snapshots"],
         "phi": params["phi"],
         "n_eff": params["n_eff"],
         "pressure": params["pressure"],
     }
-    if scenario == "rigid":
+    if params["scenario"] == "rigid":
         res = rigid_front(
             rheology, h_inf=params["h_inf"], t_end=None if math.isnan(t_end) else t_end, **common
         )
-        layer = float(params["h_inf"])
-    else:
-        res = erodible_front(
-            rheology,
-            bed=params["bed"],
-            trigger=params["trigger"],
-            h_in=params["h_in"],
-            release_length=params["release_length"],
-            release_depth=params["release_depth"],
-            erosion_speed=params["erosion_speed"],
-            exchange=params["exchange"],
-            t_end=0.75 * length if math.isnan(t_end) else t_end,
-            **common,
-        )
-        layer = float(params["bed"])
-    m, run = res.measurement, res.run
-    mu_d_layer = float(rheology.mu_d(np.array([layer]))[0])
+        return res, float(params["h_inf"])
+    res = erodible_front(
+        rheology,
+        bed=params["bed"],
+        trigger=params["trigger"],
+        h_in=params["h_in"],
+        release_length=params["release_length"],
+        release_depth=params["release_depth"],
+        erosion_speed=params["erosion_speed"],
+        exchange=params["exchange"],
+        t_end=0.75 * length if math.isnan(t_end) else t_end,
+        **common,
+    )
+    return res, float(params["bed"])
+
+
+def _front_measurement(m: Any, scenario: str) -> Outputs:
+    """The measured front: position, speed, free-surface and interface slopes, drifts."""
     band = f"{m.band[0]:g}-{m.band[1]:g} h_ref"
     no_interface = (
         "no_interface: rigid incline"
         if scenario == "rigid"
         else "no_interface: no eroded wedge behind the front"
     )
-    if res.wave is None:
-        wave_speed, shape_err = math.nan, math.nan
-        wave_status = "none: the erodible scenario has no travelling-wave reference"
-    else:
-        wave_speed, shape_err = float(res.wave.c), float(res.shape_error)
-        wave_status = "ok" if res.wave.status == 0 else f"failed: {res.wave.message}"
-        if wave_status == "ok" and not math.isfinite(shape_err):
-            wave_status = "ok; shape_error not measured (no front inside the domain)"
-    out: Outputs = {
-        "solver_status": "completed" if run.status == 0 else "failed",
+    return {
         "front_position": float(m.x_front[-1]),
         "front_speed": float(m.front_speed),
         "front_speed_stderr": float(m.front_speed_stderr),
@@ -703,12 +714,26 @@ def front_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outpu
         "interface_slope_drift_deg": float(m.slope_drift_deg[1]),
         "measure_status": {0: "complete", 1: "partial", 2: "no_speed"}.get(m.status, "unknown"),
         "measure_message": m.message,
+    }
+
+
+def _front_run(res: Any) -> Outputs:
+    """The solver's run: mass error, least thickness, steps, retries, final time, dx."""
+    run = res.run
+    return {
         "mass_error": float(run.mass_error),
         "min_h": float(run.min_h),
         "steps": int(run.steps),
         "retries": int(run.retries),
         "t_final": float(res.setup["t_end"]),
         "dx": float(res.setup["dx"]),
+    }
+
+
+def _front_rheology_used(rheology: Any, layer: float) -> Outputs:
+    """The rheology after the overrides, its angles and mu_d of the layer ``layer``."""
+    mu_d_layer = float(rheology.mu_d(np.array([layer]))[0])
+    return {
         "used_mu_d": float(rheology.law.mu_min),
         "used_mu_inf": float(rheology.mu_inf),
         "used_mu_s": float(rheology.mu_s_of(np.array([1.0]))[0]),
@@ -716,10 +741,27 @@ def front_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outpu
         "atan_mu_inf_deg": math.degrees(math.atan(rheology.mu_inf)),
         "mu_d_layer": mu_d_layer,
         "atan_mu_d_layer_deg": math.degrees(math.atan(mu_d_layer)),
-        "wave_speed": wave_speed,
-        "shape_error": shape_err,
-        "wave_status": wave_status,
     }
+
+
+def _front_wave(res: Any) -> Outputs:
+    """Rigid only: the travelling wave's speed and the shape error of the front to it."""
+    if res.wave is None:
+        return {
+            "wave_speed": math.nan,
+            "shape_error": math.nan,
+            "wave_status": "none: the erodible scenario has no travelling-wave reference",
+        }
+    shape_err = float(res.shape_error)
+    wave_status = "ok" if res.wave.status == 0 else f"failed: {res.wave.message}"
+    if wave_status == "ok" and not math.isfinite(shape_err):
+        wave_status = "ok; shape_error not measured (no front inside the domain)"
+    return {"wave_speed": float(res.wave.c), "shape_error": shape_err, "wave_status": wave_status}
+
+
+def _front_reason(res: Any) -> str:
+    """The scenario's and the measurement's messages, and why a drift is NaN."""
+    m = res.measurement
     notes = [f"{res.message}; measurement: {m.message}"]
     for name, slope, drift in (
         ("front", m.front_slope_tan, m.slope_drift_deg[0]),
@@ -730,8 +772,7 @@ def front_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outpu
                 f"{name}_slope_drift_deg is NaN: the slope was not measured a quarter of "
                 "the snapshots earlier"
             )
-    status = "ok" if res.status == 0 else "failed"
-    return {**out, "status": status, "reason": "; ".join(notes)}
+    return "; ".join(notes)
 
 
 REGISTRY: dict[str, Computation] = {}
