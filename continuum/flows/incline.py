@@ -44,6 +44,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from continuum.flows.checks import check_alpha, check_grid, check_n_eff, check_positive
 from continuum.laws.rheology import FrictionLaw
 from continuum.laws.thickness import AnyThickness, bind_thickness, law_at_thickness
 from continuum.material import GLASS_BEADS, Material
@@ -54,49 +55,11 @@ _PRESSURES = ("modified", "hydrostatic")
 _QUADRATURES = ("product", "trapezoid")
 
 
-def _check_alpha(alpha_deg: float) -> float:
-    a = float(alpha_deg)
-    if not (math.isfinite(a) and 0.0 < a < 90.0):
-        msg = f"alpha_deg={alpha_deg!r} is out of range: alpha_deg must lie in (0, 90)"
-        raise ValueError(msg)
-    return a
-
-
-def _check_positive(name: str, value: float, unit: str) -> float:
-    x = float(value)
-    if not (math.isfinite(x) and x > 0.0):
-        msg = f"{name}={value!r} is out of range: {name} must be finite and > 0 ({unit})"
-        raise ValueError(msg)
-    return x
-
-
-def _check_n_eff(n_eff: float) -> float:
-    n = float(n_eff)
-    if not (math.isfinite(n) and n >= 1.0):
-        msg = f"n_eff={n_eff!r} is out of range: n_eff must be finite and >= 1"
-        raise ValueError(msg)
-    return n
-
-
-def _check_grid(z: ArrayLike | None, top: float, n_points: int, name: str) -> NDArray[np.float64]:
-    """A strictly increasing grid inside [0, top]; default: n_points uniform points."""
-    if z is None:
-        if int(n_points) != n_points or n_points < 2:
-            msg = f"n_points={n_points!r} is out of range: n_points must be an integer >= 2"
-            raise ValueError(msg)
-        return np.linspace(0.0, top, int(n_points))
-    zz = np.asarray(z, dtype=float).ravel()
-    if zz.size < 1 or np.any(~np.isfinite(zz)):
-        msg = "z must be a non-empty array of finite heights (m)"
-        raise ValueError(msg)
-    if np.any(np.diff(zz) <= 0.0):
-        msg = "z must be strictly increasing"
-        raise ValueError(msg)
-    tol = 1e-12 * top
-    if zz[0] < -tol or zz[-1] > top + tol:
-        msg = f"z must lie in [0, {name}={top!r}] (m); got [{zz[0]!r}, {zz[-1]!r}]"
-        raise ValueError(msg)
-    return np.clip(zz, 0.0, top)
+# The former private names, kept importable for callers elsewhere in the package.
+_check_alpha = check_alpha
+_check_positive = check_positive
+_check_n_eff = check_n_eff
+_check_grid = check_grid
 
 
 def sqrt_linear_cell_integrals(
@@ -162,8 +125,8 @@ def incline_closed_form(
     and :math:`\bar u = (3/5) u_s` (Bagnold); the Froude number is then
     :math:`Fr = \bar u/\sqrt{g h\cos\alpha} = \tfrac25 I \sqrt{\phi/\mathcal N}\, h/d`.
     """
-    alpha = math.radians(_check_alpha(alpha_deg))
-    h = _check_positive("h", h, "m")
+    alpha = math.radians(check_alpha(alpha_deg))
+    h = check_positive("h", h, "m")
     if pressure not in _PRESSURES:
         msg = f"pressure={pressure!r} is not valid: pressure must be 'modified' or 'hydrostatic'"
         raise ValueError(msg)
@@ -328,8 +291,8 @@ def incline_states(
     A layer at rest flows only if tan(alpha) > mu_s(h); a flowing layer stops if
     tan(alpha) <= mu_d(h); above the law's mu_max the flow accelerates.
     """
-    t = math.tan(math.radians(_check_alpha(alpha_deg)))
-    h = _check_positive("h", h, "m")
+    t = math.tan(math.radians(check_alpha(alpha_deg)))
+    h = check_positive("h", h, "m")
     th = bind_thickness(thickness, law)
     mu_d_h = float(th.mu_d(h))
     mu_s_h = float(th.mu_s(h))
@@ -390,9 +353,9 @@ def solve_incline(
     ValueError
         Bad input (the message names the parameter and its range).
     """
-    alpha_deg = _check_alpha(alpha_deg)
-    h = _check_positive("h", h, "m")
-    n_eff = _check_n_eff(n_eff)
+    alpha_deg = check_alpha(alpha_deg)
+    h = check_positive("h", h, "m")
+    n_eff = check_n_eff(n_eff)
     if pressure not in _PRESSURES:
         msg = f"pressure={pressure!r} is not valid: pressure must be 'modified' or 'hydrostatic'"
         raise ValueError(msg)
@@ -402,7 +365,7 @@ def solve_incline(
     if not material.g > 0.0:
         msg = f"g={material.g} is out of range: the inclined plane needs g > 0"
         raise ValueError(msg)
-    zu = _check_grid(z, h, n_points, "h")
+    zu = check_grid(z, h, n_points, "h")
     from_rest, from_flow, mu_s_h, mu_d_h, law_h = incline_states(alpha_deg, h, law, thickness)
 
     alpha = math.radians(alpha_deg)

@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from continuum.flows.incline import _check_grid, _check_n_eff, _check_positive
+from continuum.flows.checks import check_grid, check_n_eff, check_positive
 from continuum.laws.rheology import FrictionLaw
 from continuum.material import GLASS_BEADS, Material
 
@@ -248,9 +248,9 @@ def solve_shear(
     -------
     ShearResult
     """
-    gap = _check_positive("gap", gap, "m")
-    p_wall = _check_positive("p_wall", p_wall, "Pa")
-    n_eff = _check_n_eff(n_eff)
+    gap = check_positive("gap", gap, "m")
+    p_wall = check_positive("p_wall", p_wall, "Pa")
+    n_eff = check_n_eff(n_eff)
     if (v_wall is None) == (tau is None):
         msg = "give exactly one of v_wall (m/s) and tau (Pa)"
         raise ValueError(msg)
@@ -261,7 +261,7 @@ def solve_shear(
     if gravity and not material.g > 0.0:
         msg = f"g={material.g} is out of range: gravity=True needs g > 0"
         raise ValueError(msg)
-    zu = _check_grid(z, gap, n_points, "gap")
+    zu = check_grid(z, gap, n_points, "gap")
     gp = _Gap(law, material, gap, p_wall, gravity, n_eff)
     p_user = gp.pressure(zu)
     driven = "velocity" if v_wall is not None else "stress"
