@@ -127,10 +127,8 @@ def incline_closed_form(
     """
     alpha = math.radians(check_alpha(alpha_deg))
     h = check_positive("h", h, "m")
-    if pressure not in _PRESSURES:
-        msg = f"pressure={pressure!r} is not valid: pressure must be 'modified' or 'hydrostatic'"
-        raise ValueError(msg)
-    s = material.d if pressure == "modified" else 0.0
+    _check_pressure(pressure)
+    s = surface_offset(pressure, material)
     c = float(i_flow) / material.d * math.sqrt(material.phi * material.g * math.cos(alpha) / n_eff)
     zz = np.asarray(z, dtype=float)
     depth = np.clip(h + s - zz, 0.0, None)
@@ -275,12 +273,76 @@ class InclineResult:
         }
 
 
+# ----------------------------------------------------------------------------- the steps
+# solve_incline below is the driver; each function here is one step of it.
+
+
+def _check_pressure(pressure: str) -> None:
+    if pressure not in _PRESSURES:
+        msg = f"pressure={pressure!r} is not valid: pressure must be 'modified' or 'hydrostatic'"
+        raise ValueError(msg)
+
+
+def _check_incline_inputs(
+    alpha_deg: float,
+    h: float,
+    n_eff: float,
+    pressure: str,
+    quadrature: str,
+    material: Material,
+    z: ArrayLike | None,
+    n_points: int,
+) -> tuple[float, float, float, NDArray[np.float64]]:
+    """Validated (alpha_deg, h, n_eff, user grid z); ValueError names the bad argument."""
+    alpha_deg = check_alpha(alpha_deg)
+    h = check_positive("h", h, "m")
+    n_eff = check_n_eff(n_eff)
+    _check_pressure(pressure)
+    if quadrature not in _QUADRATURES:
+        msg = f"quadrature={quadrature!r} is not valid: use 'product' or 'trapezoid'"
+        raise ValueError(msg)
+    if not material.g > 0.0:
+        msg = f"g={material.g} is out of range: the inclined plane needs g > 0"
+        raise ValueError(msg)
+    return alpha_deg, h, n_eff, check_grid(z, h, n_points, "h")
+
+
+def layer_thresholds(
+    h: float, law: FrictionLaw, thickness: AnyThickness | None = None
+) -> tuple[float, float, FrictionLaw | None]:
+    """(mu_s(h), mu_d(h), the law at h) for a layer of thickness h (m).
+
+    The law at h has its threshold (mu_d, or mu_s for the Jop law) replaced by
+    mu_d(h) of the thickness law; None when mu_d(h) leaves it no flowing branch.
+    Without a thickness law both thresholds are the law's own mu_min.
+    """
+    th = bind_thickness(thickness, law)
+    mu_d_h = float(th.mu_d(h))
+    mu_s_h = float(th.mu_s(h))
+    return mu_s_h, mu_d_h, law_at_thickness(law, th, h)
+
+
 def _dynamic_state(t: float, mu_d_h: float, law: FrictionLaw | None) -> State:
+    """State of a flowing layer at tan(alpha) = t: stops at t <= mu_d(h), runs away at mu_max."""
     if t <= mu_d_h:
         return "static"
     if law is None or t >= law.mu_max:
         return "accelerating"
     return "flowing"
+
+
+def layer_states(
+    t: float, mu_s_h: float, mu_d_h: float, law_h: FrictionLaw | None
+) -> tuple[State, State]:
+    """(state_from_rest, state_from_flow) of a layer at tan(alpha) = t.
+
+    A flowing layer stops if t <= mu_d(h) and accelerates if t >= mu_max of the
+    law at h (or if no law is left); a layer at rest starts only if t > mu_s(h).
+    The two differ (bistable layer) for mu_d(h) < t <= mu_s(h).
+    """
+    from_flow = _dynamic_state(t, mu_d_h, law_h)
+    from_rest: State = "static" if t <= mu_s_h else _dynamic_state(t, mu_d_h, law_h)
+    return from_rest, from_flow
 
 
 def incline_states(
@@ -293,13 +355,186 @@ def incline_states(
     """
     t = math.tan(math.radians(check_alpha(alpha_deg)))
     h = check_positive("h", h, "m")
-    th = bind_thickness(thickness, law)
-    mu_d_h = float(th.mu_d(h))
-    mu_s_h = float(th.mu_s(h))
-    law_h = law_at_thickness(law, th, h)
-    from_flow = _dynamic_state(t, mu_d_h, law_h)
-    from_rest: State = "static" if t <= mu_s_h else _dynamic_state(t, mu_d_h, law_h)
+    mu_s_h, mu_d_h, law_h = layer_thresholds(h, law, thickness)
+    from_rest, from_flow = layer_states(t, mu_s_h, mu_d_h, law_h)
     return from_rest, from_flow, mu_s_h, mu_d_h, law_h
+
+
+def surface_offset(pressure: PressureModel, material: Material) -> float:
+    """The s of P = rho g cos(alpha) (h - z + s): one grain diameter d ("modified") or 0 (m)."""
+    return material.d if pressure == "modified" else 0.0
+
+
+def pressure_profile(
+    z: ArrayLike, alpha_deg: float, h: float, material: Material, pressure: PressureModel
+) -> NDArray[np.float64]:
+    r"""Pressure of a steady uniform layer, :math:`P = \rho g\cos\alpha\,(h - z + s)` (Pa).
+
+    :math:`\rho = \phi\rho_p`; s = d for the "modified" pressure (the weight of one
+    grain layer more, Andreotti 2007 "Non-local effects" ii) or 0 ("hydrostatic").
+    z (m) from the base; heights above h + s give negative values (not clipped).
+    """
+    s = surface_offset(pressure, material)
+    zz = np.asarray(z, dtype=float)
+    return material.rho * material.g * math.cos(math.radians(alpha_deg)) * (h - zz + s)
+
+
+def shear_stress_profile(
+    z: ArrayLike, alpha_deg: float, h: float, material: Material, pressure: PressureModel
+) -> NDArray[np.float64]:
+    r"""Shear stress of a steady uniform layer, :math:`\tau = \rho g\sin\alpha\,(h - z + s)` (Pa).
+
+    Same s as :func:`pressure_profile`, so tau / P = tan(alpha) at every depth.
+    """
+    s = surface_offset(pressure, material)
+    zz = np.asarray(z, dtype=float)
+    return material.rho * material.g * math.sin(math.radians(alpha_deg)) * (h - zz + s)
+
+
+def integration_grid(z: NDArray[np.float64], h: float) -> NDArray[np.float64]:
+    """The user grid plus the base z = 0 and the surface z = h (m), sorted, no duplicates."""
+    return np.union1d(z, [0.0, h])
+
+
+def inertial_number_from_law(mu: ArrayLike, law: FrictionLaw) -> NDArray[np.float64]:
+    r"""The inertial number where the friction is mu: :math:`I = \mu^{-1}(\mu)` (dimensionless)."""
+    return np.asarray(law.inverse(mu), dtype=float)
+
+
+def _rate_scale(material: Material, n_eff: float) -> float:
+    # 1 / (d sqrt(N rho_p)), so that gamma_dot = I sqrt(P) * scale (1/s for P in Pa)
+    return 1.0 / (material.d * math.sqrt(n_eff * material.rho_p))
+
+
+def shear_rate(
+    i: NDArray[np.float64], p: NDArray[np.float64], material: Material, n_eff: float
+) -> NDArray[np.float64]:
+    r"""Shear rate of the quasi-local inertial number (1/s).
+
+    .. math:: \dot\gamma = \frac{I}{d}\sqrt{\frac{P}{\mathcal N \rho_p}}
+
+    the inverse of :math:`I = \dot\gamma d\sqrt{\mathcal N\rho_p/P}` (Andreotti 2007),
+    with P in Pa, d in m and rho_p in kg/m^3.
+    """
+    return i * np.sqrt(p) * _rate_scale(material, n_eff)
+
+
+def velocity_profile(
+    z: NDArray[np.float64],
+    p: NDArray[np.float64],
+    i: NDArray[np.float64],
+    material: Material,
+    n_eff: float,
+    quadrature: Literal["product", "trapezoid"] = "product",
+) -> tuple[NDArray[np.float64], float]:
+    r"""Velocity :math:`u(z) = \int_0^z \dot\gamma\,dz'` (m/s) and its depth average.
+
+    z (m) runs from the no-slip base z[0] = 0 to the surface z[-1] = h; p (Pa, >= 0)
+    and i are the pressure and the inertial number at the nodes, and
+    :math:`\dot\gamma` is :func:`shear_rate`. Returns (u at the nodes,
+    :math:`\bar u = h^{-1}\int_0^h u\,dz`).
+
+    "product": on each cell the mean I times the exact integrals of sqrt(P) for P
+    linear in z (:func:`sqrt_linear_cell_integrals`), for u and for its mean;
+    exact when I is uniform, second order otherwise. "trapezoid": the plain rule
+    on gamma_dot and on u (first order at a hydrostatic surface, where
+    gamma_dot ~ sqrt(h - z)).
+    """
+    dz = np.diff(z)
+    depth = float(z[-1] - z[0])
+    if quadrature == "product":
+        single, double = sqrt_linear_cell_integrals(p, dz)
+        i_cell = 0.5 * (i[:-1] + i[1:]) * _rate_scale(material, n_eff)
+        u = np.concatenate(([0.0], np.cumsum(i_cell * single)))
+        return u, float(np.sum(u[:-1] * dz + i_cell * double)) / depth
+    gdot = shear_rate(i, p, material, n_eff)
+    u = np.concatenate(([0.0], np.cumsum(0.5 * dz * (gdot[:-1] + gdot[1:]))))
+    return u, float(np.sum(0.5 * dz * (u[:-1] + u[1:]))) / depth
+
+
+def froude_number(u_mean: float, h: float, alpha_deg: float, material: Material) -> float:
+    r"""Froude number :math:`Fr = \bar u/\sqrt{g h\cos\alpha}` (u_mean in m/s, h in m)."""
+    return u_mean / math.sqrt(material.g * h * math.cos(math.radians(alpha_deg)))
+
+
+def _accelerating_result(common: dict[str, Any], t: float) -> InclineResult:
+    """No steady state: tan(alpha) at or above the law's maximum friction."""
+    law_h = common["law"]
+    mu_max = "none" if law_h is None else f"{law_h.mu_max:.6g}"
+    return InclineResult(
+        **common,
+        u=None,
+        gamma_dot=None,
+        I=None,
+        i_flow=None,
+        u_surface=None,
+        u_mean=None,
+        flux=None,
+        froude=None,
+        status="no_steady_state",
+        message=(
+            f"tan(alpha)={t:.6g} is at or above the law's maximum friction "
+            f"mu_max={mu_max} at h={common['h']:.6g} m: no dense steady flow (accelerating)"
+        ),
+    )
+
+
+def _static_result(common: dict[str, Any], t: float) -> InclineResult:
+    """A layer at rest whatever its history: zero velocity, shear rate and I."""
+    zero = np.zeros_like(common["z"])
+    return InclineResult(
+        **common,
+        u=zero,
+        gamma_dot=zero.copy(),
+        I=zero.copy(),
+        i_flow=0.0,
+        u_surface=0.0,
+        u_mean=0.0,
+        flux=0.0,
+        froude=0.0,
+        status="ok",
+        message=(
+            f"tan(alpha)={t:.6g} <= mu_d(h)={common['mu_d_h']:.6g}: the layer is at rest "
+            "whatever its history"
+        ),
+    )
+
+
+def _flowing_result(
+    common: dict[str, Any],
+    profiles: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    i_flow: float,
+    u_surface: float,
+    u_mean: float,
+) -> InclineResult:
+    """The steady flow: profiles (u, gamma_dot, I) on the user grid and the observables."""
+    h = common["h"]
+    u, gamma_dot, i = profiles
+    bistable = common["state_from_rest"] != common["state_from_flow"]
+    return InclineResult(
+        **common,
+        u=u,
+        gamma_dot=gamma_dot,
+        I=i,
+        i_flow=i_flow,
+        u_surface=u_surface,
+        u_mean=u_mean,
+        flux=u_mean * h,
+        froude=froude_number(u_mean, h, common["alpha_deg"], common["material"]),
+        status="ok",
+        message=(
+            f"steady flow, uniform I={i_flow:.6g}"
+            + (
+                "; a layer at rest would stay at rest "
+                f"(tan(alpha) <= mu_s(h)={common['mu_s_h']:.6g})"
+                if bistable
+                else ""
+            )
+        ),
+    )
+
+
+# ----------------------------------------------------------------------------- the driver
 
 
 def solve_incline(
@@ -316,6 +551,10 @@ def solve_incline(
     quadrature: Literal["product", "trapezoid"] = "product",
 ) -> InclineResult:
     """Steady uniform flow of a layer of thickness h on a slope alpha_deg.
+
+    Check the inputs; find the thresholds mu_s(h), mu_d(h) and the state of the
+    layer; build the pressure and stress profiles; if the layer flows, take I(z)
+    from the law, integrate the shear rate into u(z) and compute the observables.
 
     Parameters
     ----------
@@ -353,36 +592,17 @@ def solve_incline(
     ValueError
         Bad input (the message names the parameter and its range).
     """
-    alpha_deg = check_alpha(alpha_deg)
-    h = check_positive("h", h, "m")
-    n_eff = check_n_eff(n_eff)
-    if pressure not in _PRESSURES:
-        msg = f"pressure={pressure!r} is not valid: pressure must be 'modified' or 'hydrostatic'"
-        raise ValueError(msg)
-    if quadrature not in _QUADRATURES:
-        msg = f"quadrature={quadrature!r} is not valid: use 'product' or 'trapezoid'"
-        raise ValueError(msg)
-    if not material.g > 0.0:
-        msg = f"g={material.g} is out of range: the inclined plane needs g > 0"
-        raise ValueError(msg)
-    zu = check_grid(z, h, n_points, "h")
+    alpha_deg, h, n_eff, zu = _check_incline_inputs(
+        alpha_deg, h, n_eff, pressure, quadrature, material, z, n_points
+    )
     from_rest, from_flow, mu_s_h, mu_d_h, law_h = incline_states(alpha_deg, h, law, thickness)
-
-    alpha = math.radians(alpha_deg)
-    t = math.tan(alpha)
-    m = material
-    s = m.d if pressure == "modified" else 0.0
-    weight = m.rho * m.g
-    p_user = weight * math.cos(alpha) * (h - zu + s)
-    tau_user = weight * math.sin(alpha) * (h - zu + s)
-    mu_user = np.full(zu.shape, t)  # tau / P; also the limit at a hydrostatic surface
-
+    t = math.tan(math.radians(alpha_deg))  # = tau / P at every depth
     common = {
         "alpha_deg": alpha_deg,
         "h": h,
         "pressure": pressure,
         "n_eff": n_eff,
-        "material": m,
+        "material": material,
         "law": law_h,
         "mu_s_h": mu_s_h,
         "mu_d_h": mu_d_h,
@@ -390,93 +610,25 @@ def solve_incline(
         "state_from_rest": from_rest,
         "state_from_flow": from_flow,
         "z": zu,
-        "P": p_user,
-        "tau": tau_user,
-        "mu": mu_user,
+        "P": pressure_profile(zu, alpha_deg, h, material, pressure),
+        "tau": shear_stress_profile(zu, alpha_deg, h, material, pressure),
+        "mu": np.full(zu.shape, t),  # also the limit at a hydrostatic surface
         "quadrature": quadrature,
     }
     if from_flow == "accelerating":
-        mu_max = "none" if law_h is None else f"{law_h.mu_max:.6g}"
-        return InclineResult(
-            **common,
-            u=None,
-            gamma_dot=None,
-            I=None,
-            i_flow=None,
-            u_surface=None,
-            u_mean=None,
-            flux=None,
-            froude=None,
-            status="no_steady_state",
-            message=(
-                f"tan(alpha)={t:.6g} is at or above the law's maximum friction "
-                f"mu_max={mu_max} at h={h:.6g} m: no dense steady flow (accelerating)"
-            ),
-        )
+        return _accelerating_result(common, t)
     if from_flow == "static":
-        zero = np.zeros_like(zu)
-        return InclineResult(
-            **common,
-            u=zero,
-            gamma_dot=zero.copy(),
-            I=zero.copy(),
-            i_flow=0.0,
-            u_surface=0.0,
-            u_mean=0.0,
-            flux=0.0,
-            froude=0.0,
-            status="ok",
-            message=(
-                f"tan(alpha)={t:.6g} <= mu_d(h)={mu_d_h:.6g}: the layer is at rest "
-                "whatever its history"
-            ),
-        )
+        return _static_result(common, t)
 
     assert law_h is not None  # flowing implies a flowing branch
-    # integration grid: the user grid plus the base and the surface
-    zi = np.union1d(zu, [0.0, h])
-    p = weight * math.cos(alpha) * (h - zi + s)
-    p = np.clip(p, 0.0, None)  # exact zero at a hydrostatic surface, never negative
-    mu = np.full(zi.shape, t)
-    i_nodes = np.asarray(law_h.inverse(mu), dtype=float)
-    scale = 1.0 / (m.d * math.sqrt(n_eff * m.rho_p))
-    gdot = i_nodes * np.sqrt(p) * scale
-    dz = np.diff(zi)
-    if quadrature == "product":
-        single, double = sqrt_linear_cell_integrals(p, dz)
-        i_cell = 0.5 * (i_nodes[:-1] + i_nodes[1:]) * scale
-        du = i_cell * single
-        u = np.concatenate(([0.0], np.cumsum(du)))
-        u_mean = float(np.sum(u[:-1] * dz + i_cell * double)) / h
-    else:
-        du = 0.5 * dz * (gdot[:-1] + gdot[1:])
-        u = np.concatenate(([0.0], np.cumsum(du)))
-        u_mean = float(np.sum(0.5 * dz * (u[:-1] + u[1:]))) / h
-    idx = np.searchsorted(zi, zu)
-    i_flow = float(i_nodes[0])
-    u_s = float(u[-1])
-    froude = u_mean / math.sqrt(m.g * h * math.cos(alpha))
-    bistable = from_rest != from_flow
-    return InclineResult(
-        **common,
-        u=u[idx],
-        gamma_dot=gdot[idx],
-        I=i_nodes[idx],
-        i_flow=i_flow,
-        u_surface=u_s,
-        u_mean=u_mean,
-        flux=u_mean * h,
-        froude=froude,
-        status="ok",
-        message=(
-            f"steady flow, uniform I={i_flow:.6g}"
-            + (
-                f"; a layer at rest would stay at rest (tan(alpha) <= mu_s(h)={mu_s_h:.6g})"
-                if bistable
-                else ""
-            )
-        ),
-    )
+    zi = integration_grid(zu, h)
+    p = np.clip(pressure_profile(zi, alpha_deg, h, material, pressure), 0.0, None)  # >= 0
+    i_nodes = inertial_number_from_law(np.full(zi.shape, t), law_h)
+    u, u_mean = velocity_profile(zi, p, i_nodes, material, n_eff, quadrature)
+    gdot = shear_rate(i_nodes, p, material, n_eff)
+    on_user = np.searchsorted(zi, zu)
+    profiles = (u[on_user], gdot[on_user], i_nodes[on_user])
+    return _flowing_result(common, profiles, float(i_nodes[0]), float(u[-1]), u_mean)
 
 
 @dataclass(frozen=True)
