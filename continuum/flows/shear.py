@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -43,6 +43,7 @@ from continuum.laws.rheology import FrictionLaw
 from continuum.material import GLASS_BEADS, Material
 
 _QUAD_RTOL = 1e-11
+State = Literal["static", "flowing", "accelerating"]
 
 
 @dataclass(frozen=True)
@@ -155,26 +156,48 @@ class ShearResult:
         }
 
 
+# ----------------------------------------------------------------------------- the steps
+# solve_shear below is the driver; each function here is one step of it.
+
+
+def gap_pressure(z: ArrayLike, gap: float, p_wall: float, rho_g: float) -> NDArray[np.float64]:
+    r"""Pressure across the gap, :math:`P(z) = P_w + \rho g\,(D - z)` (Pa).
+
+    z (m) from the fixed wall, D = gap (m), P_w the wall normal stress (Pa);
+    rho_g = :math:`\phi\rho_p g` (Pa/m) with gravity across the gap, 0 without.
+    """
+    return p_wall + rho_g * (gap - np.asarray(z, dtype=float))
+
+
+def yield_height(tau: float, mu_min: float, gap: float, p_wall: float, rho_g: float) -> float:
+    r"""Height z_y (m) below which the grains are at rest, where :math:`\tau/P(z_y) = \mu_{min}`.
+
+    .. math:: z_y = D - \frac{\tau/\mu_{min} - P_w}{\rho g}, \quad \text{clipped to } [0, D];
+
+    0 (the whole gap flows) without gravity (rho_g = 0) or when mu_min <= 0.
+    """
+    if rho_g == 0.0 or mu_min <= 0.0:
+        return 0.0
+    depth = (tau / mu_min - p_wall) / rho_g
+    return float(min(max(gap - depth, 0.0), gap))
+
+
 class _Gap:
     """Pressure, friction and shear rate across the gap for a given tau."""
 
     def __init__(
         self, law: FrictionLaw, m: Material, gap: float, p_wall: float, grav: bool, n_eff: float
     ) -> None:
-        self.law, self.m, self.gap, self.p_wall = law, m, gap, p_wall
+        self.law, self.m, self.gap, self.p_wall, self.n_eff = law, m, gap, p_wall, n_eff
         self.rg = m.rho * m.g if grav else 0.0
         self.scale = 1.0 / (m.d * math.sqrt(n_eff * m.rho_p))
 
     def pressure(self, z: ArrayLike) -> NDArray[np.float64]:
-        return self.p_wall + self.rg * (self.gap - np.asarray(z, dtype=float))
+        return gap_pressure(z, self.gap, self.p_wall, self.rg)
 
     def z_yield(self, tau: float) -> float:
         """Height where tau / P = mu_min (0 if the whole gap flows)."""
-        mu_min = self.law.mu_min
-        if self.rg == 0.0 or mu_min <= 0.0:
-            return 0.0
-        depth = (tau / mu_min - self.p_wall) / self.rg
-        return float(min(max(self.gap - depth, 0.0), self.gap))
+        return yield_height(tau, self.law.mu_min, self.gap, self.p_wall, self.rg)
 
     def gdot(self, z: ArrayLike, tau: float) -> NDArray[np.float64]:
         p = self.pressure(z)
@@ -209,6 +232,245 @@ class _Gap:
         val, err = quad(self._dudi, ia, ib, args=(tau,), epsabs=0.0, epsrel=_QUAD_RTOL, limit=200)
         return float(val), float(err)
 
+    def velocity(self, z: NDArray[np.float64], tau: float) -> tuple[NDArray[np.float64], float]:
+        """u(z) = int_0^z gamma_dot dz' (m/s) on the grid z and the wall velocity V = u(D).
+
+        Cumulative quadrature (:meth:`integral`) cell by cell from the fixed wall.
+        """
+        u = np.zeros_like(z)
+        acc = self.integral(0.0, float(z[0]), tau)[0] if z[0] > 0 else 0.0
+        u[0] = acc
+        for k in range(1, z.size):
+            acc += self.integral(float(z[k - 1]), float(z[k]), tau)[0]
+            u[k] = acc
+        tail = self.integral(float(z[-1]), self.gap, tau)[0] if z[-1] < self.gap else 0.0
+        return u, acc + tail
+
+
+def _check_shear_inputs(
+    gap: float,
+    p_wall: float,
+    n_eff: float,
+    v_wall: float | None,
+    tau: float | None,
+    gravity: bool,
+    material: Material,
+    z: ArrayLike | None,
+    n_points: int,
+) -> tuple[float, float, float, NDArray[np.float64]]:
+    """Validated (gap, p_wall, n_eff, user grid z); ValueError names the bad argument."""
+    gap = check_positive("gap", gap, "m")
+    p_wall = check_positive("p_wall", p_wall, "Pa")
+    n_eff = check_n_eff(n_eff)
+    if (v_wall is None) == (tau is None):
+        msg = "give exactly one of v_wall (m/s) and tau (Pa)"
+        raise ValueError(msg)
+    for name, val in (("v_wall", v_wall), ("tau", tau)):
+        if val is not None and not (math.isfinite(float(val)) and float(val) >= 0.0):
+            msg = f"{name}={val!r} is out of range: {name} must be finite and >= 0"
+            raise ValueError(msg)
+    if gravity and not material.g > 0.0:
+        msg = f"g={material.g} is out of range: gravity=True needs g > 0"
+        raise ValueError(msg)
+    return gap, p_wall, n_eff, check_grid(z, gap, n_points, "gap")
+
+
+def uniform_inertial_number(
+    v_wall: float, gap: float, p_wall: float, material: Material, n_eff: float
+) -> float:
+    r"""Inertial number of a uniform shear (no gravity across the gap).
+
+    .. math:: I = \frac{V}{D}\, d\sqrt{\frac{\mathcal N\rho_p}{P_w}}
+
+    V (m/s), D (m), P_w (Pa): without gravity P = P_w everywhere, the shear rate
+    V / D is uniform and so is I.
+    """
+    return v_wall / gap * material.d * math.sqrt(n_eff * material.rho_p / p_wall)
+
+
+def _stress_for_velocity(gp: _Gap, v: float) -> tuple[float, int]:
+    """(tau, Brent iterations) with V(tau) = int_0^D gamma_dot dz = v (gravity across the gap).
+
+    V(tau) rises from 0 at mu_min P_w to infinity at mu_max P_w: bracket, then Brent.
+    """
+    lo, hi = gp.law.mu_min * gp.p_wall, gp.law.mu_max * gp.p_wall
+
+    def excess(t: float) -> float:
+        return gp.integral(0.0, gp.gap, t)[0] - v
+
+    # V(tau) -> infinity at mu_max P_w: find a finite upper bracket first
+    t_hi = lo + 0.5 * (hi - lo)
+    while excess(t_hi) < 0.0:
+        t_hi = 0.5 * (t_hi + hi)
+        if hi - t_hi <= 1e-15 * hi:
+            msg = f"v_wall={v} needs tau at the law's maximum: no steady state"
+            raise RuntimeError(msg)
+    tau_v, rr = brentq(excess, lo, t_hi, xtol=1e-300, rtol=1e-14, full_output=True, maxiter=200)
+    if not rr.converged:
+        msg = f"Brent iterations on tau did not converge after {rr.iterations} iterations"
+        raise RuntimeError(msg)
+    return tau_v, rr.iterations
+
+
+def _wall_stress(
+    gp: _Gap, v_wall: float | None, tau: float | None, gravity: bool
+) -> tuple[float, float | None, int]:
+    """(tau, I if uniform and imposed by V, Brent iterations) for the imposed drive.
+
+    Stress-driven: tau itself. Velocity-driven without gravity: tau = mu(I) P_w
+    with I from :func:`uniform_inertial_number`; with gravity: tau from V(tau) = V.
+    """
+    if v_wall is None:
+        return float(tau), None, 0  # type: ignore[arg-type]
+    v = float(v_wall)
+    if not gravity:
+        i_w = uniform_inertial_number(v, gp.gap, gp.p_wall, gp.m, gp.n_eff)
+        return float(gp.law.mu(i_w)) * gp.p_wall, i_w, 0
+    tau_v, iterations = _stress_for_velocity(gp, v)
+    return tau_v, None, iterations
+
+
+def shear_state(mu_wall: float, law: FrictionLaw, imposed_velocity: bool) -> State:
+    """State of the gap from the wall friction tau / P_w.
+
+    "static" if tau / P_w <= mu_min, unless a wall velocity V > 0 is imposed (it
+    flows even where mu(I) rounds to mu_min); "accelerating" at or above the
+    law's mu_max (no dense steady flow); "flowing" otherwise.
+    """
+    if mu_wall <= law.mu_min and not imposed_velocity:
+        return "static"
+    if mu_wall >= law.mu_max:
+        return "accelerating"
+    return "flowing"
+
+
+def inertial_number_profile(mu: NDArray[np.float64], law: FrictionLaw) -> NDArray[np.float64]:
+    r"""I(z) = :math:`\mu^{-1}(\tau/P)` where tau / P > mu_min, 0 where the grains rest."""
+    flowing = mu > law.mu_min
+    return np.where(flowing, law.inverse(np.where(flowing, mu, law.mu_min)), 0.0)
+
+
+def _velocity_profile(
+    gp: _Gap,
+    z: NDArray[np.float64],
+    tau: float,
+    gamma_dot: NDArray[np.float64],
+    v_imposed: float | None,
+    gravity: bool,
+) -> tuple[NDArray[np.float64], float, float, float]:
+    """(u(z) in m/s, wall velocity V, band_90 in m, |V(tau) - V| / V).
+
+    Without gravity I is uniform: u = V z / D exactly and u falls to V / 10 at
+    0.1 D. With gravity: cumulative quadrature of gamma_dot, and band_90 = D - z_10
+    where u(z_10) = V / 10.
+    """
+    if not gravity:
+        v_out = v_imposed if v_imposed is not None else float(gamma_dot[0]) * gp.gap
+        return v_out * z / gp.gap, v_out, 0.9 * gp.gap, 0.0
+    u, v_total = gp.velocity(z, tau)
+    if v_imposed is None:
+        v_out, residual = v_total, 0.0
+    else:
+        v_out, residual = v_imposed, abs(v_total - v_imposed) / v_imposed
+    band_90 = gp.gap - _z_at_fraction(gp, tau, 0.1 * v_total, gp.z_yield(tau))
+    return u, v_out, band_90, residual
+
+
+def _z_at_fraction(gp: _Gap, tau: float, target: float, zy: float) -> float:
+    """Height z where u(z) = int_0^z gamma_dot = target (u rises from 0 at the yield point)."""
+
+    def f(zz: float) -> float:
+        return gp.integral(0.0, zz, tau)[0] - target
+
+    if f(gp.gap) <= 0.0:
+        return gp.gap
+    return float(brentq(f, zy, gp.gap, xtol=1e-15 * gp.gap, rtol=1e-13))
+
+
+def _static(base: dict[str, Any], p_user: NDArray[np.float64], tau: float, why: str) -> ShearResult:
+    """The grains at rest: zero velocity, shear rate and I; z_yield at the moving wall."""
+    zero = np.zeros_like(base["z"])
+    return ShearResult(
+        **base,
+        v_wall=0.0,
+        tau=tau,
+        u=zero,
+        gamma_dot=zero.copy(),
+        I=zero.copy(),
+        mu=tau / p_user,
+        z_yield=base["gap"],
+        band_yield=0.0,
+        band_90=0.0,
+        state="static",
+        status="ok",
+        message=why,
+        velocity_residual=0.0,
+        iterations=0,
+    )
+
+
+def _accelerating(base: dict[str, Any], gp: _Gap, tau: float) -> ShearResult:
+    """No steady state: tau / P_w at or above the law's mu_max (v_wall = inf)."""
+    mu_top = tau / gp.p_wall
+    return ShearResult(
+        **base,
+        v_wall=float("inf"),
+        tau=tau,
+        u=None,
+        gamma_dot=None,
+        I=None,
+        mu=tau / base["P"],
+        z_yield=gp.z_yield(tau),
+        band_yield=gp.gap - gp.z_yield(tau),
+        band_90=gp.gap,
+        state="accelerating",
+        status="no_steady_state",
+        message=(
+            f"tau/P_w={mu_top:.6g} is at or above the law's maximum "
+            f"mu_max={gp.law.mu_max:.6g}: no dense steady flow"
+        ),
+        velocity_residual=0.0,
+        iterations=0,
+    )
+
+
+def _flowing(
+    base: dict[str, Any],
+    gp: _Gap,
+    tau: float,
+    profiles: tuple[NDArray[np.float64], ...],
+    velocity: tuple[float, float, float],
+    iterations: int,
+) -> ShearResult:
+    """The steady shear: profiles (mu, I, gamma_dot, u) and (V, band_90, residual)."""
+    mu, i, gamma_dot, u = profiles
+    v_out, band_90, residual = velocity
+    gap, zy = gp.gap, gp.z_yield(tau)
+    return ShearResult(
+        **base,
+        v_wall=v_out,
+        tau=tau,
+        u=u,
+        gamma_dot=gamma_dot,
+        I=i,
+        mu=mu,
+        z_yield=zy,
+        band_yield=gap - zy,
+        band_90=band_90,
+        state="flowing",
+        status="ok",
+        message=(
+            f"steady shear, tau/P_w={tau / gp.p_wall:.6g}, flowing layer {gap - zy:.4g} m "
+            f"of {gap:.4g} m"
+            + (f", |V(tau)-V|/V={residual:.2g} after {iterations} iterations" if iterations else "")
+        ),
+        velocity_residual=residual,
+        iterations=iterations,
+    )
+
+
+# ----------------------------------------------------------------------------- the driver
+
 
 def solve_shear(
     law: FrictionLaw,
@@ -224,6 +486,10 @@ def solve_shear(
     n_points: int = 201,
 ) -> ShearResult:
     """Steady plane shear: the top wall moves at ``v_wall`` or is driven at ``tau``.
+
+    Check the inputs; build the pressure across the gap; find the wall stress of
+    the imposed drive and the state; if the grains flow, take I(z) from the law,
+    the shear rate from I, and the velocity by integrating it from the fixed wall.
 
     Parameters
     ----------
@@ -248,179 +514,41 @@ def solve_shear(
     -------
     ShearResult
     """
-    gap = check_positive("gap", gap, "m")
-    p_wall = check_positive("p_wall", p_wall, "Pa")
-    n_eff = check_n_eff(n_eff)
-    if (v_wall is None) == (tau is None):
-        msg = "give exactly one of v_wall (m/s) and tau (Pa)"
-        raise ValueError(msg)
-    for name, val in (("v_wall", v_wall), ("tau", tau)):
-        if val is not None and not (math.isfinite(float(val)) and float(val) >= 0.0):
-            msg = f"{name}={val!r} is out of range: {name} must be finite and >= 0"
-            raise ValueError(msg)
-    if gravity and not material.g > 0.0:
-        msg = f"g={material.g} is out of range: gravity=True needs g > 0"
-        raise ValueError(msg)
-    zu = check_grid(z, gap, n_points, "gap")
+    gap, p_wall, n_eff, zu = _check_shear_inputs(
+        gap, p_wall, n_eff, v_wall, tau, gravity, material, z, n_points
+    )
     gp = _Gap(law, material, gap, p_wall, gravity, n_eff)
     p_user = gp.pressure(zu)
-    driven = "velocity" if v_wall is not None else "stress"
-    tol = _QUAD_RTOL
     base = {
         "gap": gap,
         "p_wall": p_wall,
-        "driven": driven,
+        "driven": "velocity" if v_wall is not None else "stress",
         "gravity": bool(gravity),
         "n_eff": n_eff,
         "material": material,
         "law": law,
         "z": zu,
         "P": p_user,
-        "tolerance": tol,
+        "tolerance": _QUAD_RTOL,
     }
+    if v_wall is not None and float(v_wall) == 0.0:
+        return _static(base, p_user, law.mu_min * p_wall, "V = 0: the grains are at rest")
+    tau_w, i_wall, iterations = _wall_stress(gp, v_wall, tau, gravity)
+    mu_top = tau_w / p_wall
+    state = shear_state(mu_top, law, imposed_velocity=v_wall is not None)
+    if state == "static":
+        return _static(base, p_user, tau_w, f"tau/P_w={mu_top:.6g} <= mu_min: at rest")
+    if state == "accelerating":
+        return _accelerating(base, gp, tau_w)
 
-    iterations = 0
-    residual = 0.0
-    if driven == "velocity":
-        v = float(v_wall)  # type: ignore[arg-type]
-        if v == 0.0:
-            return _static(base, p_user, law.mu_min * p_wall, "V = 0: the grains are at rest")
-        if not gravity:
-            i_w = v / gap * material.d * math.sqrt(n_eff * material.rho_p / p_wall)
-            tau_v = float(law.mu(i_w)) * p_wall
-        else:
-            lo, hi = law.mu_min * p_wall, law.mu_max * p_wall
-
-            def excess(t: float) -> float:
-                return gp.integral(0.0, gap, t)[0] - v
-
-            # V(tau) -> infinity at mu_max P_w: find a finite upper bracket first
-            t_hi = lo + 0.5 * (hi - lo)
-            while excess(t_hi) < 0.0:
-                t_hi = 0.5 * (t_hi + hi)
-                if hi - t_hi <= 1e-15 * hi:
-                    msg = f"v_wall={v} needs tau at the law's maximum: no steady state"
-                    raise RuntimeError(msg)
-            tau_v, rr = brentq(
-                excess, lo, t_hi, xtol=1e-300, rtol=1e-14, full_output=True, maxiter=200
-            )
-            iterations = rr.iterations
-            if not rr.converged:
-                msg = f"Brent iterations on tau did not converge after {iterations} iterations"
-                raise RuntimeError(msg)
-        tau_val = tau_v
-    else:
-        tau_val = float(tau)  # type: ignore[arg-type]
-        v = float("nan")
-
-    mu_top = tau_val / p_wall
-    imposed_flow = driven == "velocity"  # V > 0 flows even if mu(I) rounds to mu_min
-    if mu_top <= law.mu_min and not imposed_flow:
-        return _static(base, p_user, tau_val, f"tau/P_w={mu_top:.6g} <= mu_min: at rest")
-    if mu_top >= law.mu_max:
-        return ShearResult(
-            **base,
-            v_wall=float("inf"),
-            tau=tau_val,
-            u=None,
-            gamma_dot=None,
-            I=None,
-            mu=tau_val / p_user,
-            z_yield=gp.z_yield(tau_val),
-            band_yield=gap - gp.z_yield(tau_val),
-            band_90=gap,
-            state="accelerating",
-            status="no_steady_state",
-            message=(
-                f"tau/P_w={mu_top:.6g} is at or above the law's maximum "
-                f"mu_max={law.mu_max:.6g}: no dense steady flow"
-            ),
-            velocity_residual=0.0,
-            iterations=0,
-        )
-
-    mu_user = tau_val / p_user
-    zy = gp.z_yield(tau_val)
-    flowing = mu_user > law.mu_min
-    i_user = np.where(flowing, law.inverse(np.where(flowing, mu_user, law.mu_min)), 0.0)
-    if not gravity and driven == "velocity":
-        i_user = np.full(zu.shape, i_w)  # exact, also where mu(I) rounds to mu_min
-    gd_user = i_user * np.sqrt(p_user) * gp.scale
-    if not gravity:
-        # uniform I: linear profile, exact
-        gd = float(gd_user[0])
-        v_out = v if driven == "velocity" else gd * gap
-        u_user = v_out * zu / gap
-        band_90 = 0.9 * gap
-    else:
-        # cumulative quad over the user cells, from the fixed wall
-        u_user = np.zeros_like(zu)
-        acc = gp.integral(0.0, float(zu[0]), tau_val)[0] if zu[0] > 0 else 0.0
-        u_user[0] = acc
-        for k in range(1, zu.size):
-            acc += gp.integral(float(zu[k - 1]), float(zu[k]), tau_val)[0]
-            u_user[k] = acc
-        tail = gp.integral(float(zu[-1]), gap, tau_val)[0] if zu[-1] < gap else 0.0
-        v_total = acc + tail
-        if driven == "velocity":
-            residual = abs(v_total - v) / v
-            v_out = v
-        else:
-            v_out = v_total
-        band_90 = gap - _z_at_fraction(gp, tau_val, 0.1 * v_total, zy)
-    return ShearResult(
-        **base,
-        v_wall=v_out,
-        tau=tau_val,
-        u=u_user,
-        gamma_dot=gd_user,
-        I=i_user,
-        mu=mu_user,
-        z_yield=zy,
-        band_yield=gap - zy,
-        band_90=band_90,
-        state="flowing",
-        status="ok",
-        message=(
-            f"steady shear, tau/P_w={mu_top:.6g}, flowing layer {gap - zy:.4g} m "
-            f"of {gap:.4g} m"
-            + (f", |V(tau)-V|/V={residual:.2g} after {iterations} iterations" if iterations else "")
-        ),
-        velocity_residual=residual,
-        iterations=iterations,
-    )
-
-
-def _z_at_fraction(gp: _Gap, tau: float, target: float, zy: float) -> float:
-    """Height z where u(z) = int_0^z gamma_dot = target (u rises from 0 at the yield point)."""
-
-    def f(zz: float) -> float:
-        return gp.integral(0.0, zz, tau)[0] - target
-
-    if f(gp.gap) <= 0.0:
-        return gp.gap
-    return float(brentq(f, zy, gp.gap, xtol=1e-15 * gp.gap, rtol=1e-13))
-
-
-def _static(base: dict[str, Any], p_user: NDArray[np.float64], tau: float, why: str) -> ShearResult:
-    zero = np.zeros_like(base["z"])
-    return ShearResult(
-        **base,
-        v_wall=0.0,
-        tau=tau,
-        u=zero,
-        gamma_dot=zero.copy(),
-        I=zero.copy(),
-        mu=tau / p_user,
-        z_yield=base["gap"],
-        band_yield=0.0,
-        band_90=0.0,
-        state="static",
-        status="ok",
-        message=why,
-        velocity_residual=0.0,
-        iterations=0,
-    )
+    mu = tau_w / p_user
+    # uniform I imposed by V without gravity: exact, also where mu(I) rounds to mu_min
+    i = inertial_number_profile(mu, law) if i_wall is None else np.full(zu.shape, i_wall)
+    gamma_dot = i * np.sqrt(p_user) * gp.scale  # (I / d) sqrt(P / (N rho_p))
+    v_imposed = None if v_wall is None else float(v_wall)
+    u, v_out, band_90, residual = _velocity_profile(gp, zu, tau_w, gamma_dot, v_imposed, gravity)
+    profiles = (mu, i, gamma_dot, u)
+    return _flowing(base, gp, tau_w, profiles, (v_out, band_90, residual), iterations)
 
 
 @dataclass(frozen=True)
