@@ -23,7 +23,7 @@ import math
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -242,10 +242,65 @@ _SPECS: dict[str, _Spec] = {
 }
 
 
-def _start(
-    spec: _Spec, i: NDArray[np.float64], mu: NDArray[np.float64], w: NDArray[np.float64]
+# ----------------------------------------------------------------------------- the steps
+# fit_law below is the driver; each function here is one step of it.
+
+
+def _spec(law: str) -> _Spec:
+    if law not in _SPECS:
+        msg = f"law={law!r} is unknown: law must be one of {list(LAWS)}"
+        raise ValueError(msg)
+    return _SPECS[law]
+
+
+def _prepare_data(
+    i: ArrayLike, mu: ArrayLike, sigma: ArrayLike | None, n_par: int
+) -> tuple[
+    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None, NDArray[np.float64]
+]:
+    """(I, mu, sigma or None, weights 1/sigma) as flat float arrays, checked.
+
+    I finite and > 0, mu finite, the same length, more points than the n_par
+    parameters; sigma (a scalar is broadcast) finite and > 0. Unit weights
+    without sigma.
+    """
+    x = np.asarray(i, dtype=float).ravel()
+    y = np.asarray(mu, dtype=float).ravel()
+    if x.size != y.size:
+        msg = f"I has {x.size} values but mu has {y.size}: they must have the same length"
+        raise ValueError(msg)
+    for name, a in (("I", x), ("mu", y)):
+        if np.any(~np.isfinite(a)):
+            msg = f"{name} must be finite everywhere (found NaN or inf)"
+            raise ValueError(msg)
+    if np.any(x <= 0.0):
+        msg = f"I={float(x.min())!r} is out of range: every I must be > 0"
+        raise ValueError(msg)
+    if x.size <= n_par:
+        msg = f"need at least {n_par + 1} points to fit {n_par} parameters, got {x.size}"
+        raise ValueError(msg)
+    s: NDArray[np.float64] | None = None
+    if sigma is not None:
+        s = np.broadcast_to(np.asarray(sigma, dtype=float), x.shape).copy()
+        if np.any(~np.isfinite(s)) or np.any(s <= 0.0):
+            msg = "sigma must be finite and > 0 everywhere"
+            raise ValueError(msg)
+    w = np.ones_like(x) if s is None else 1.0 / s
+    return x, y, s, w
+
+
+def start_values(
+    law: str, i: NDArray[np.float64], mu: NDArray[np.float64], w: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """Best (a, b, s) over log-spaced scales s, with (a, b) by weighted linear least squares."""
+    r"""Start (a, b, s) of the fit by variable projection (fit coordinates, dimensionless).
+
+    The model is :math:`\mu = a + b\,g(I; s)` with g = exp(-s/I) (exponential law:
+    a = mu_d, b = dmu, s = I_d) or g = I/(s + I) (Jop law: a = mu_s, b = mu_2 - mu_s,
+    s = I_0). For each of 41 log-spaced s in [min I / 10, 10 max I], (a, b) solve
+    the linear least squares :math:`\min \sum_k w_k^2 (\mu_k - a - b g_k)^2` and are
+    clipped to a >= 0, b >= 1e-6; the s of least cost wins. w = 1/sigma.
+    """
+    spec = _spec(law)
     lo, hi = float(i.min()), float(i.max())
     best, best_cost = None, np.inf
     for s in np.geomspace(lo / 10.0, hi * 10.0, 41):
@@ -260,6 +315,143 @@ def _start(
     return best
 
 
+def _bounds() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Bounds of (a, b, s): a >= 0, b and s strictly positive (>= _TINY)."""
+    return np.array([0.0, _TINY, _TINY]), np.full(3, np.inf)
+
+
+def _weighted_least_squares(
+    law: str,
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    s: NDArray[np.float64] | None,
+    p0: NDArray[np.float64],
+    absolute_sigma: bool,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], int, bool]:
+    r"""Minimise :math:`\chi^2 = \sum_k ((\mu_k - a - b g(I_k; s))/\sigma_k)^2` over (a, b, s).
+
+    scipy ``curve_fit`` (trust-region reflective, :func:`_bounds`, analytic Jacobian
+    [1, g, b dg/ds]) from p0, nudged inside the bounds. Returns (popt, covariance of
+    (a, b, s), function evaluations, whether curve_fit warned that the covariance
+    could not be estimated). RuntimeError if it does not converge.
+    """
+    spec = _spec(law)
+
+    def model(xx: NDArray[np.float64], a: float, b: float, sc: float) -> NDArray[np.float64]:
+        return a + b * spec.g(xx, sc)
+
+    def jac(xx: NDArray[np.float64], a: float, b: float, sc: float) -> NDArray[np.float64]:
+        return np.column_stack([np.ones_like(xx), spec.g(xx, sc), b * spec.dg(xx, sc)])
+
+    lower, upper = _bounds()
+    p0 = np.clip(p0, lower * (1 + 1e-9) + 1e-15, None)
+    with warnings.catch_warnings(record=True) as caught, np.errstate(under="ignore"):
+        warnings.simplefilter("always", optimize.OptimizeWarning)
+        try:
+            popt, pcov, info, _mesg, _ier = optimize.curve_fit(
+                model,
+                x,
+                y,
+                p0=p0,
+                sigma=s,
+                absolute_sigma=absolute_sigma and s is not None,
+                bounds=(lower, upper),
+                jac=jac,
+                method="trf",
+                full_output=True,
+                x_scale="jac",
+                max_nfev=2000,
+            )
+        except RuntimeError as exc:
+            msg = f"fit of the {law} law did not converge: {exc}"
+            raise RuntimeError(msg) from exc
+    cov_warned = any(issubclass(c.category, optimize.OptimizeWarning) for c in caught)
+    return popt, pcov, int(info.get("nfev", -1)), cov_warned
+
+
+def law_covariance(
+    law: str, pcov: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], tuple[float, ...]]:
+    r"""Covariance of the law's parameters and their standard uncertainties.
+
+    :math:`C = J\,C_{fit}\,J^T` with J the Jacobian of the map from fit
+    coordinates (a, b, s) to the law's parameters (the identity for the
+    exponential law; mu_2 = a + b for the Jop law). Uncertainties are
+    :math:`\sqrt{C_{kk}}`, inf where not finite or negative. A non-finite
+    C_fit is passed through untransformed.
+    """
+    jp = _spec(law).jac_params
+    with np.errstate(invalid="ignore", over="ignore"):
+        cov = jp @ np.asarray(pcov, dtype=float) @ jp.T if np.all(np.isfinite(pcov)) else pcov
+    cov = np.array(cov, dtype=float)
+    diag = np.diag(cov)
+    errors = tuple(float(np.sqrt(v)) if np.isfinite(v) and v >= 0.0 else math.inf for v in diag)
+    return cov, errors
+
+
+class GoodnessOfFit(NamedTuple):
+    """Residuals mu - mu(I) and their statistics (see :class:`FitResult`)."""
+
+    residuals: NDArray[np.float64]
+    chi2: float
+    dof: int
+    rms: float
+    p_value: float | None
+
+
+def goodness_of_fit(
+    law: FrictionLaw,
+    i: NDArray[np.float64],
+    mu: NDArray[np.float64],
+    sigma: NDArray[np.float64] | None,
+    n_par: int = 3,
+) -> GoodnessOfFit:
+    r"""Residuals :math:`r_k = \mu_k - \mu(I_k)`, :math:`\chi^2 = \sum (r_k/\sigma_k)^2`, dof, rms.
+
+    dof = number of points - n_par; rms = :math:`\sqrt{\overline{r^2}}`; the p-value
+    is the chi2 survival function at (chi2, dof), None without sigma (unit weights).
+    """
+    w = np.ones_like(i) if sigma is None else 1.0 / sigma
+    residuals = mu - law.mu(i)
+    chi2 = float(np.sum((residuals * w) ** 2))
+    dof = i.size - n_par
+    rms = float(np.sqrt(np.mean(residuals**2)))
+    p_value = float(stats.chi2.sf(chi2, dof)) if sigma is not None else None
+    return GoodnessOfFit(residuals, chi2, dof, rms, p_value)
+
+
+def _fit_status(
+    law: str,
+    popt: NDArray[np.float64],
+    values: tuple[float, ...],
+    errors: tuple[float, ...],
+    cov_warned: bool,
+    gof: GoodnessOfFit,
+    weighted: bool,
+) -> tuple[int, str]:
+    """(status code, message): covariance lost, a parameter at a bound, undetermined, or ok."""
+    spec = _spec(law)
+    lower = _bounds()[0]
+    n_par = len(spec.names)
+    at_bound = [spec.names[k] for k in range(n_par) if popt[k] <= lower[k] * (1 + 1e-6) + 1e-10]
+    undetermined = [n for n, v, e in zip(spec.names, values, errors, strict=True) if e > abs(v)]
+    if cov_warned or not all(math.isfinite(e) for e in errors):
+        return NO_COVARIANCE, MESSAGES[NO_COVARIANCE]
+    if at_bound:
+        return AT_BOUND, f"{MESSAGES[AT_BOUND]} ({', '.join(at_bound)})"
+    if undetermined:
+        return UNDETERMINED, f"{MESSAGES[UNDETERMINED]} ({', '.join(undetermined)})"
+    quality = (
+        f"reduced chi2 = {gof.chi2 / gof.dof:.3g}"
+        if weighted
+        else f"rms residual = {gof.rms:.3g} (no sigma: uncertainties from the scatter)"
+    )
+    return SUCCESS, f"{MESSAGES[SUCCESS]}: {gof.residuals.size} points, {quality}"
+
+
+# ----------------------------------------------------------------------------- the driver
+
+
 def fit_law(
     i: ArrayLike,
     mu: ArrayLike,
@@ -269,6 +461,9 @@ def fit_law(
     absolute_sigma: bool = True,
 ) -> FitResult:
     r"""Fit a friction law mu(I) to points (I_k, mu_k) by weighted least squares.
+
+    Prepare the data; find start values by variable projection; minimise chi2;
+    map the covariance to the law's parameters; measure the goodness of fit.
 
     The laws (:mod:`continuum.laws.rheology`):
 
@@ -307,100 +502,15 @@ def fit_law(
     RuntimeError
         If ``curve_fit`` does not converge.
     """
-    if law not in _SPECS:
-        msg = f"law={law!r} is unknown: law must be one of {list(LAWS)}"
-        raise ValueError(msg)
-    spec = _SPECS[law]
-    x = np.asarray(i, dtype=float).ravel()
-    y = np.asarray(mu, dtype=float).ravel()
-    if x.size != y.size:
-        msg = f"I has {x.size} values but mu has {y.size}: they must have the same length"
-        raise ValueError(msg)
-    for name, a in (("I", x), ("mu", y)):
-        if np.any(~np.isfinite(a)):
-            msg = f"{name} must be finite everywhere (found NaN or inf)"
-            raise ValueError(msg)
-    if np.any(x <= 0.0):
-        msg = f"I={float(x.min())!r} is out of range: every I must be > 0"
-        raise ValueError(msg)
-    n_par = len(spec.names)
-    if x.size <= n_par:
-        msg = f"need at least {n_par + 1} points to fit {n_par} parameters, got {x.size}"
-        raise ValueError(msg)
-    s: NDArray[np.float64] | None = None
-    if sigma is not None:
-        s = np.broadcast_to(np.asarray(sigma, dtype=float), x.shape).copy()
-        if np.any(~np.isfinite(s)) or np.any(s <= 0.0):
-            msg = "sigma must be finite and > 0 everywhere"
-            raise ValueError(msg)
-    w = np.ones_like(x) if s is None else 1.0 / s
-
-    def model(xx: NDArray[np.float64], a: float, b: float, sc: float) -> NDArray[np.float64]:
-        return a + b * spec.g(xx, sc)
-
-    def jac(xx: NDArray[np.float64], a: float, b: float, sc: float) -> NDArray[np.float64]:
-        return np.column_stack([np.ones_like(xx), spec.g(xx, sc), b * spec.dg(xx, sc)])
-
-    p0 = _start(spec, x, y, w)
-    lower = np.array([0.0, _TINY, _TINY])
-    upper = np.full(3, np.inf)
-    p0 = np.clip(p0, lower * (1 + 1e-9) + 1e-15, None)
-    with warnings.catch_warnings(record=True) as caught, np.errstate(under="ignore"):
-        warnings.simplefilter("always", optimize.OptimizeWarning)
-        try:
-            popt, pcov, info, _mesg, _ier = optimize.curve_fit(
-                model,
-                x,
-                y,
-                p0=p0,
-                sigma=s,
-                absolute_sigma=absolute_sigma and s is not None,
-                bounds=(lower, upper),
-                jac=jac,
-                method="trf",
-                full_output=True,
-                x_scale="jac",
-                max_nfev=2000,
-            )
-        except RuntimeError as exc:
-            msg = f"fit of the {law} law did not converge: {exc}"
-            raise RuntimeError(msg) from exc
-    cov_warned = any(issubclass(c.category, optimize.OptimizeWarning) for c in caught)
-
+    spec = _spec(law)
+    x, y, s, w = _prepare_data(i, mu, sigma, len(spec.names))
+    p0 = start_values(law, x, y, w)
+    popt, pcov, nfev, cov_warned = _weighted_least_squares(law, x, y, s, p0, absolute_sigma)
     values = spec.to_params(popt)
-    jp = spec.jac_params
-    with np.errstate(invalid="ignore", over="ignore"):
-        cov = jp @ np.asarray(pcov, dtype=float) @ jp.T if np.all(np.isfinite(pcov)) else pcov
-    cov = np.array(cov, dtype=float)
-    diag = np.diag(cov)
-    errors = tuple(float(np.sqrt(v)) if np.isfinite(v) and v >= 0.0 else math.inf for v in diag)
-
+    cov, errors = law_covariance(law, pcov)
     fitted = spec.make(*values)
-    residuals = y - fitted.mu(x)
-    chi2 = float(np.sum((residuals * w) ** 2))
-    dof = x.size - n_par
-    rms = float(np.sqrt(np.mean(residuals**2)))
-    p_value = float(stats.chi2.sf(chi2, dof)) if s is not None else None
-
-    at_bound = [spec.names[k] for k in range(n_par) if popt[k] <= lower[k] * (1 + 1e-6) + 1e-10]
-    undetermined = [n for n, v, e in zip(spec.names, values, errors, strict=True) if e > abs(v)]
-    if cov_warned or not all(math.isfinite(e) for e in errors):
-        status = NO_COVARIANCE
-        message = MESSAGES[NO_COVARIANCE]
-    elif at_bound:
-        status = AT_BOUND
-        message = f"{MESSAGES[AT_BOUND]} ({', '.join(at_bound)})"
-    elif undetermined:
-        status = UNDETERMINED
-        message = f"{MESSAGES[UNDETERMINED]} ({', '.join(undetermined)})"
-    else:
-        status = SUCCESS
-        quality = (
-            f"reduced chi2 = {chi2 / dof:.3g}"
-            if s is not None
-            else f"rms residual = {rms:.3g} (no sigma: uncertainties from the scatter)"
-        )
-        message = f"{MESSAGES[SUCCESS]}: {x.size} points, {quality}"
+    gof = goodness_of_fit(fitted, x, y, s, len(spec.names))
+    status, message = _fit_status(law, popt, values, errors, cov_warned, gof, s is not None)
     return FitResult(
         law=fitted,
         law_name=law,
@@ -411,15 +521,15 @@ def fit_law(
         i=_readonly(x),
         mu=_readonly(y),
         sigma=None if s is None else _readonly(s),
-        residuals=_readonly(residuals),
-        chi2=chi2,
-        dof=dof,
-        reduced_chi2=chi2 / dof,
-        rms=rms,
-        p_value=p_value,
+        residuals=_readonly(gof.residuals),
+        chi2=gof.chi2,
+        dof=gof.dof,
+        reduced_chi2=gof.chi2 / gof.dof,
+        rms=gof.rms,
+        p_value=gof.p_value,
         i_range=(float(x.min()), float(x.max())),
         absolute_sigma=bool(absolute_sigma and s is not None),
-        nfev=int(info.get("nfev", -1)),
+        nfev=nfev,
         status=status,
         message=message,
     )
