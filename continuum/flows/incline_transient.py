@@ -25,14 +25,14 @@ Ramping alpha up and down slowly traces the hysteresis loop.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from continuum.flows.column import MomentumColumn
-from continuum.flows.stepping import Recorder, advance, build_result, next_dt, step_balance
+from continuum.flows.stepping import Outcome, Recorder, TransientRun
 from continuum.flows.transient_types import (
     ARREST_FACTOR,
     FloatArray,
@@ -48,8 +48,64 @@ from continuum.laws.rheology import FrictionLaw
 from continuum.laws.thickness import AnyThickness, bind_thickness, law_at_thickness
 from continuum.material import Material
 
+# ----------------------------------------------------------------------------- forcing
 
-def _alpha_function(alpha_deg: float | Callable[[float], float]) -> Callable[[float], float]:
+
+def incline_pressure_faces(
+    z_faces: FloatArray, h: float, material: Material, alpha_rad: float, pressure: str
+) -> FloatArray:
+    """P at the faces (Pa): rho g (h - z + d) cos(alpha) (modified) or rho g (h - z) cos(alpha)."""
+    extra = material.d if pressure == "modified" else 0.0
+    return material.rho * material.g * (h - z_faces + extra) * math.cos(alpha_rad)
+
+
+@dataclass(frozen=True)
+class InclineForcing:
+    """The forcing of a layer of thickness h at the slope alpha (SI units).
+
+    Attributes
+    ----------
+    alpha_deg : float
+        Slope (deg).
+    p_faces : ndarray
+        Pressure at the faces (Pa), :func:`incline_pressure_faces`.
+    body : float
+        Body force rho g sin(alpha) (N/m^3); also the force scale of the residuals.
+    top : float
+        Traction on the free surface (Pa): rho g d sin(alpha) (modified pressure) or 0.
+    driving : float
+        Body force plus top traction per unit area, rho g h sin(alpha) + top (Pa).
+    """
+
+    alpha_deg: float
+    p_faces: FloatArray
+    body: float
+    top: float
+    driving: float
+
+
+def incline_forcing(
+    z_faces: FloatArray, h: float, material: Material, alpha_deg: float, pressure: str
+) -> InclineForcing:
+    """Pressure, body force and surface traction of the layer at the slope alpha_deg (deg).
+
+    With the modified pressure P = rho g (h - z + d) cos(alpha) and the traction
+    tau(h) = rho g d sin(alpha), tau / P = tan(alpha) at the surface as at every depth of
+    the steady flow (physics notes, "Modified pressure").
+    """
+    rho, g, d = material.rho, material.g, material.d
+    a = math.radians(alpha_deg)
+    p_faces = incline_pressure_faces(z_faces, h, material, a, pressure)
+    top = rho * g * d * math.sin(a) if pressure == "modified" else 0.0
+    driving = rho * g * h * math.sin(math.radians(alpha_deg)) + top
+    return InclineForcing(alpha_deg, p_faces, rho * g * math.sin(a), top, driving)
+
+
+def slope_function(alpha_deg: float | Callable[[float], float]) -> Callable[[float], float]:
+    """alpha(t) (deg) from a constant slope or a function of time, checked in (0, 90).
+
+    A function is checked at t = 0 at once and at every later call.
+    """
     if callable(alpha_deg):
         func = alpha_deg
 
@@ -62,12 +118,123 @@ def _alpha_function(alpha_deg: float | Callable[[float], float]) -> Callable[[fl
     return lambda t: a
 
 
-def incline_pressure_faces(
-    z_faces: FloatArray, h: float, material: Material, alpha_rad: float, pressure: str
-) -> FloatArray:
-    """P at the faces (Pa): rho g (h - z + d) cos(alpha) (modified) or rho g (h - z) cos(alpha)."""
-    extra = material.d if pressure == "modified" else 0.0
-    return material.rho * material.g * (h - z_faces + extra) * math.cos(alpha_rad)
+def stays_static(alpha_deg: float, mu_s_h: float) -> bool:
+    """A layer at rest stays at rest while tan(alpha) <= mu_s(h)."""
+    return math.tan(math.radians(alpha_deg)) <= mu_s_h
+
+
+def has_arrested(
+    col: MomentumColumn, u: FloatArray, alpha_deg: float, mu_d_h: float, i_reg: float
+) -> bool:
+    """A flowing layer has stopped when tan(alpha) <= mu_d(h) (no steady flow exists) and
+    it has decelerated into the regularised static branch: I <= ARREST_FACTOR i_reg at
+    every face."""
+    return (
+        math.tan(math.radians(alpha_deg)) <= mu_d_h
+        and col.max_inertial_number(u) <= ARREST_FACTOR * i_reg
+    )
+
+
+# ----------------------------------------------------------------------------- the layer
+
+
+@dataclass(frozen=True)
+class _InclineLayer:
+    """The checked problem: material, flowing law (threshold mu_d(h)), thickness h (m),
+    grid, pressure model, slope history, time horizon (s), initial profile (m/s) and the
+    layer's thresholds."""
+
+    material: Material
+    flow_law: FrictionLaw
+    h: float
+    n_cells: int
+    n_eff: float
+    pressure: str
+    alpha_of_t: Callable[[float], float]
+    constant_slope: bool
+    t0: float
+    t_stop: float
+    open_ended: bool
+    u0: FloatArray
+    mu_s_h: float
+    mu_d_h: float
+
+    @property
+    def u_scale(self) -> float:
+        """sqrt(g d) (h / d)^1.5 (m/s), the order of a dense-flow surface velocity."""
+        return math.sqrt(self.material.g * self.material.d) * (self.h / self.material.d) ** 1.5
+
+    @property
+    def thresholds(self) -> dict[str, float]:
+        return {"mu_s_h": self.mu_s_h, "mu_d_h": self.mu_d_h, "mu_max": float(self.flow_law.mu_max)}
+
+
+def _incline_layer(
+    material: Material,
+    law: FrictionLaw,
+    alpha_deg: float | Callable[[float], float],
+    h: float,
+    n_cells: int,
+    n_eff: float,
+    pressure: str,
+    thickness: AnyThickness | None,
+    t_end: float | None,
+    u_initial: ArrayLike | None,
+) -> _InclineLayer:
+    """Check the inputs (ValueError naming the parameter and its range) and derive the
+    time horizon and the layer's thresholds."""
+    if not isinstance(material, Material):
+        msg = f"material must be a Material, got {type(material).__name__}"
+        raise ValueError(msg)
+    if material.g <= 0.0:
+        msg = f"g={material.g} is out of range: the inclined plane needs g > 0"
+        raise ValueError(msg)
+    alpha_of_t = slope_function(alpha_deg)
+    constant_slope = not callable(alpha_deg)
+    h = in_range("h", h, 0.0, 1e3)
+    if h < material.d:
+        msg = f"h={h} is out of range: h must be >= the grain diameter d={material.d}"
+        raise ValueError(msg)
+    n_cells = check_int("n_cells", n_cells, 2, 100_000)
+    n_eff = in_range("n_eff", n_eff, 1.0, math.inf, lower_closed=True)
+    if pressure not in ("modified", "hydrostatic"):
+        msg = f"pressure={pressure!r} is out of range: pressure must be 'modified' or 'hydrostatic'"
+        raise ValueError(msg)
+    t0 = math.sqrt(material.d / material.g)
+    t_stop, open_ended = _time_horizon(t_end, constant_slope, t0)
+    u0 = initial_profile(u_initial, n_cells)
+    mu_s_h, mu_d_h, flow_law = _layer_thresholds(law, thickness, h)
+    return _InclineLayer(material, flow_law, h, n_cells, n_eff, pressure, alpha_of_t,
+                         constant_slope, t0, t_stop, open_ended, u0, mu_s_h, mu_d_h)  # fmt: skip
+
+
+def _time_horizon(t_end: float | None, constant_slope: bool, t0: float) -> tuple[float, bool]:
+    """(t_stop (s), open-ended): t_end, or 1e5 t0 when the run stops at a steady state."""
+    if t_end is None:
+        if not constant_slope:
+            msg = "t_end is required when alpha_deg is a function of time"
+            raise ValueError(msg)
+        return 1e5 * t0, True
+    return in_range("t_end", t_end, 0.0, math.inf), False
+
+
+def _layer_thresholds(
+    law: FrictionLaw, thickness: AnyThickness | None, h: float
+) -> tuple[float, float, FrictionLaw]:
+    """mu_s(h), mu_d(h) and the flowing law, the law with its threshold set to mu_d(h)."""
+    th = bind_thickness(thickness, law)
+    mu_s_h, mu_d_h = float(th.mu_s(h)), float(th.mu_d(h))
+    flow_law = law_at_thickness(law, th, h)
+    if flow_law is None:
+        msg = (
+            f"mu_d(h)={mu_d_h:.6g} at h={h} m leaves the law no flowing branch "
+            f"(mu_d(h) >= the law's maximum {law.mu_max:.6g})"
+        )
+        raise ValueError(msg)
+    return mu_s_h, mu_d_h, flow_law
+
+
+# ----------------------------------------------------------------------------- driver
 
 
 def solve_incline_transient(
@@ -139,164 +306,135 @@ def solve_incline_transient(
         For a parameter out of range (the message names it and its range).
     """
     opts = options if options is not None else TransientOptions()
-    if not isinstance(material, Material):
-        msg = f"material must be a Material, got {type(material).__name__}"
-        raise ValueError(msg)
-    if material.g <= 0.0:
-        msg = f"g={material.g} is out of range: the inclined plane needs g > 0"
-        raise ValueError(msg)
-    alpha_of_t = _alpha_function(alpha_deg)
-    constant_slope = not callable(alpha_deg)
-    h = in_range("h", h, 0.0, 1e3)
-    if h < material.d:
-        msg = f"h={h} is out of range: h must be >= the grain diameter d={material.d}"
-        raise ValueError(msg)
-    n_cells = check_int("n_cells", n_cells, 2, 100_000)
-    n_eff = in_range("n_eff", n_eff, 1.0, math.inf, lower_closed=True)
-    if pressure not in ("modified", "hydrostatic"):
-        msg = f"pressure={pressure!r} is out of range: pressure must be 'modified' or 'hydrostatic'"
-        raise ValueError(msg)
-    t0 = math.sqrt(material.d / material.g)
-    if t_end is None:
-        if not constant_slope:
-            msg = "t_end is required when alpha_deg is a function of time"
-            raise ValueError(msg)
-        t_stop, open_ended = 1e5 * t0, True
-    else:
-        t_stop, open_ended = in_range("t_end", t_end, 0.0, math.inf), False
-    u0 = initial_profile(u_initial, n_cells)
-
-    th = bind_thickness(thickness, law)
-    mu_s_h, mu_d_h = float(th.mu_s(h)), float(th.mu_d(h))
-    flow_law = law_at_thickness(law, th, h)
-    if flow_law is None:
-        msg = (
-            f"mu_d(h)={mu_d_h:.6g} at h={h} m leaves the law no flowing branch "
-            f"(mu_d(h) >= the law's maximum {law.mu_max:.6g})"
-        )
-        raise ValueError(msg)
-    thresholds = {"mu_s_h": mu_s_h, "mu_d_h": mu_d_h, "mu_max": float(flow_law.mu_max)}
-
-    rho, g, d = material.rho, material.g, material.d
-    col = MomentumColumn(n_cells, h, rho, top="traction")
-    rec = Recorder(opts.snapshot_dt, on_snapshot)
-    wall0 = time.perf_counter()
-    u_scale = math.sqrt(g * d) * (h / d) ** 1.5  # order of a dense-flow surface velocity
-
-    def forcing(t: float) -> tuple[float, float]:
-        a_deg = alpha_of_t(t)
-        a = math.radians(a_deg)
-        p_faces = incline_pressure_faces(col.z_faces, h, material, a, pressure)
-        top = rho * g * d * math.sin(a) if pressure == "modified" else 0.0
-        col.set_forcing(flow_law, p_faces, rho * g * math.sin(a), top, d, material.rho_p,
-                        n_eff, opts.i_reg)  # fmt: skip
-        return a_deg, top
-
-    t = 0.0
-    alpha_now, _ = forcing(t)
-    flowing = bool(np.any(u0 != 0.0))
-    col.x = u0.copy()
-    rec.snapshot(t, alpha_now, "flowing" if flowing else "static", u0, force=True)
-    dt = opts.dt_initial * t0
-    n_newton = n_fipy = 0
-    last_rate: FloatArray | None = None
-    finish = lambda status, detail="": build_result(  # noqa: E731
-        status, detail, geometry="incline", col=col, rec=rec, n_newton=n_newton,
-        n_fipy=n_fipy, t_start=wall0, thresholds=thresholds, options=opts,
-    )  # fmt: skip
-
+    # the problem: checked inputs, slope history, the layer's thresholds mu_s(h), mu_d(h)
+    layer = _incline_layer(material, law, alpha_deg, h, n_cells, n_eff, pressure, thickness,
+                           t_end, u_initial)  # fmt: skip
+    # the column (no slip at the base, a traction on the surface) and its forcing at t = 0
+    col = MomentumColumn(layer.n_cells, layer.h, material.rho, top="traction")
+    run = _InclineRun("incline", col, Recorder(opts.snapshot_dt, on_snapshot), opts,
+                      layer.t0, layer.t_stop, layer.u_scale, layer.thresholds)  # fmt: skip
+    start = _set_slope(run, layer, 0.0)
+    run.flowing = bool(np.any(layer.u0 != 0.0))  # a layer given a velocity is flowing
+    run.begin(layer.u0, start.alpha_deg, run.state)
+    # step, record, detect starts and arrests, until a steady state, the rest or t_end
     try:
-        while True:
-            if len(rec.rows) >= opts.max_steps:
-                return finish("not_converged", f"max_steps={opts.max_steps} reached at t={t:.6g} s")
-            if t >= t_stop * (1.0 - 1e-12):
+        while (outcome := run.out_of_steps()) is None and not run.time_is_up():
+            if (outcome := _time_step(run, layer)) is not None:
                 break
-            dt_cap = min(dt, t_stop - t)
-            if opts.dt_max is not None:
-                dt_cap = min(dt_cap, opts.dt_max)
-            if not flowing:
-                # A static layer is held at rest; it yields once tan(alpha) > mu_s(h).
-                a_now = alpha_of_t(t)
-                if math.tan(math.radians(a_now)) <= mu_s_h:
-                    if constant_slope:
-                        rec.snapshot(t, a_now, "static", col.x, force=True)
-                        return finish(
-                            "static",
-                            f"tan(alpha)={math.tan(math.radians(a_now)):.6g} <= "
-                            f"mu_s(h)={mu_s_h:.6g}",
-                        )
-                    t += dt_cap
-                    a_deg, top = forcing(t)
-                    drive = rho * g * h * math.sin(math.radians(a_deg)) + top
-                    # at rest the base carries the whole driving force
-                    rec.rows.append((t, dt_cap, a_deg, False, 0, 0.0, 0.0, 0.0, 0.0,
-                                     drive, drive, 0.0))  # fmt: skip
-                    rec.snapshot(t, a_deg, "static", col.x, force=False)
-                    dt = dt_cap * opts.dt_growth if opts.dt_max is None else opts.dt_max
-                    continue
-                flowing = True
-                last_rate = None
-                rec.events.append(TransitionEvent("start", t, a_now))
-                rec.snapshot(t, a_now, "flowing", col.x, force=True)
-                dt = opts.dt_initial * t0
-                dt_cap = min(dt, t_stop - t)
-
-            a_deg, top = forcing(t + dt_cap)
-            force_scale = rho * g * math.sin(math.radians(a_deg))
-            ok, nit, nres, nasm, u_prev = advance(col, dt_cap, force_scale, last_rate, opts)
-            n_newton += nit
-            n_fipy += nasm
-            if not ok:
-                dt = dt_cap * 0.25
-                if dt < 1e-9 * t0:
-                    return finish("failed", f"at t={t:.6g} s, Newton residual {nres:.3g}")
-                continue
-            t += dt_cap
-            u_new = col.x.copy()
-            last_rate, du, mom, sres = step_balance(u_prev, u_new, dt_cap, rho, col.dz, force_scale)
-            basal = col.basal_stress(u_new)
-            drive = rho * g * h * math.sin(math.radians(a_deg)) + top
-            rec.rows.append((t, dt_cap, a_deg, True, nit, nres, sres, float(u_new[-1]),
-                             float(np.mean(u_new)), basal, drive, mom))  # fmt: skip
-            u_ref = max(float(np.max(np.abs(u_new))), 0.01 * u_scale)
-            dt = next_dt(dt_cap, nasm, du, u_ref, opts)
-
-            tan_a = math.tan(math.radians(a_deg))
-            if tan_a <= mu_d_h and col.max_inertial_number(u_new) <= ARREST_FACTOR * opts.i_reg:
-                # decelerated into the regularised static branch: the layer has stopped
-                col.x = np.zeros(n_cells)
-                flowing = False
-                last_rate = None
-                rec.events.append(TransitionEvent("arrest", t, a_deg))
-                rec.snapshot(t, a_deg, "static", col.x, force=True)
-                if constant_slope:
-                    return finish(
-                        "arrested",
-                        f"at t={t:.6g} s, tan(alpha)={tan_a:.6g} <= mu_d(h)={mu_d_h:.6g}",
-                    )
-                dt = opts.dt_initial * t0 if opts.dt_max is None else opts.dt_max
-                continue
-            rec.snapshot(t, a_deg, "flowing", u_new, force=False)
-            if constant_slope and open_ended and sres <= opts.steady_rtol:
-                rec.snapshot(t, a_deg, "flowing", u_new, force=True)
-                return finish("steady", f"at t={t:.6g} s, steady residual {sres:.3g}")
     except KeyboardInterrupt:
-        rec.snapshot(t, alpha_of_t(t), "flowing" if flowing else "static", col.x,
-                     force=True)  # fmt: skip
-        return finish("interrupted", f"at t={t:.6g} s after {len(rec.rows)} steps")
+        outcome = run.interrupt(layer.alpha_of_t(run.t), run.state)
+    return run.finish(*(outcome or _end_of_run(run, layer)))
 
-    state = "flowing" if flowing else "static"
-    rec.snapshot(t, alpha_of_t(t), state, col.x, force=True)
-    tan_end = math.tan(math.radians(alpha_of_t(t)))
-    if flowing and tan_end >= thresholds["mu_max"]:
-        return finish(
-            "accelerating", f"tan(alpha)={tan_end:.6g} >= mu_max={thresholds['mu_max']:.6g}"
+
+@dataclass(eq=False)
+class _InclineRun(TransientRun):
+    """A run on the incline: the layer carries its state, static or flowing (hysteresis)."""
+
+    flowing: bool = False
+
+    @property
+    def state(self) -> str:
+        return "flowing" if self.flowing else "static"
+
+
+def _set_slope(run: _InclineRun, layer: _InclineLayer, t: float) -> InclineForcing:
+    """Set the column's forcing to the slope alpha(t) (t in s)."""
+    f = incline_forcing(run.col.z_faces, layer.h, layer.material, layer.alpha_of_t(t),
+                        layer.pressure)  # fmt: skip
+    run.col.set_forcing(layer.flow_law, f.p_faces, f.body, f.top, layer.material.d,
+                        layer.material.rho_p, layer.n_eff, run.opts.i_reg)  # fmt: skip
+    return f
+
+
+def _time_step(run: _InclineRun, layer: _InclineLayer) -> Outcome | None:
+    """One pass of the time loop: a static layer is held at rest or starts flowing; a
+    flowing one takes an implicit step. Returns how the run ends, or None to go on."""
+    dt = run.capped_dt()
+    if not run.flowing:
+        alpha_now = layer.alpha_of_t(run.t)
+        if stays_static(alpha_now, layer.mu_s_h):
+            return _hold_at_rest(run, layer, alpha_now, dt)
+        dt = _start_flowing(run, alpha_now)
+    return _flowing_step(run, layer, dt)
+
+
+def _hold_at_rest(
+    run: _InclineRun, layer: _InclineLayer, alpha_now: float, dt: float
+) -> Outcome | None:
+    """A layer at rest below mu_s(h): under a constant slope the run ends 'static';
+    otherwise time advances by dt (s) with the base carrying the whole driving force."""
+    if layer.constant_slope:
+        run.rec.snapshot(run.t, alpha_now, "static", run.col.x, force=True)
+        tan_a = math.tan(math.radians(alpha_now))
+        return "static", f"tan(alpha)={tan_a:.6g} <= mu_s(h)={layer.mu_s_h:.6g}"
+    run.t += dt
+    f = _set_slope(run, layer, run.t)
+    run.rec.rows.append((run.t, dt, f.alpha_deg, False, 0, 0.0, 0.0, 0.0, 0.0,
+                         f.driving, f.driving, 0.0))  # fmt: skip
+    run.rec.snapshot(run.t, f.alpha_deg, "static", run.col.x, force=False)
+    run.dt = dt * run.opts.dt_growth if run.opts.dt_max is None else run.opts.dt_max
+    return None
+
+
+def _start_flowing(run: _InclineRun, alpha_now: float) -> float:
+    """The layer yields (tan(alpha) > mu_s(h)): a start event, and the time step starts
+    again from dt_initial. Returns the trial step (s)."""
+    run.flowing = True
+    run.last_rate = None
+    run.rec.events.append(TransitionEvent("start", run.t, alpha_now))
+    run.rec.snapshot(run.t, alpha_now, "flowing", run.col.x, force=True)
+    run.dt = run.opts.dt_initial * run.t0
+    return min(run.dt, run.t_stop - run.t)
+
+
+def _flowing_step(run: _InclineRun, layer: _InclineLayer, dt: float) -> Outcome | None:
+    """One implicit step of dt (s) of the flowing layer under the slope at its end, then
+    the arrest and steady-state tests."""
+    f = _set_slope(run, layer, run.t + dt)
+    step = run.implicit_step(dt, f.body)
+    if not step.accepted:
+        return run.reject(step)
+    u, sres = run.accept(step, alpha_deg=f.alpha_deg, flowing=True, driving=f.driving)
+    if has_arrested(run.col, u, f.alpha_deg, layer.mu_d_h, run.opts.i_reg):
+        return _arrest(run, layer, f.alpha_deg)
+    run.rec.snapshot(run.t, f.alpha_deg, "flowing", u, force=False)
+    if layer.constant_slope and layer.open_ended and sres <= run.opts.steady_rtol:
+        run.rec.snapshot(run.t, f.alpha_deg, "flowing", u, force=True)
+        return "steady", f"at t={run.t:.6g} s, steady residual {sres:.3g}"
+    return None
+
+
+def _arrest(run: _InclineRun, layer: _InclineLayer, alpha_deg: float) -> Outcome | None:
+    """The layer stops: u = 0, state 'static', an arrest event. Under a constant slope
+    the run ends 'arrested'; otherwise the layer waits at rest for mu_s(h)."""
+    run.col.x = np.zeros(layer.n_cells)
+    run.flowing = False
+    run.last_rate = None
+    run.rec.events.append(TransitionEvent("arrest", run.t, alpha_deg))
+    run.rec.snapshot(run.t, alpha_deg, "static", run.col.x, force=True)
+    if layer.constant_slope:
+        tan_a = math.tan(math.radians(alpha_deg))
+        return (
+            "arrested",
+            f"at t={run.t:.6g} s, tan(alpha)={tan_a:.6g} <= mu_d(h)={layer.mu_d_h:.6g}",
         )
-    if open_ended:
-        return finish("not_converged", f"t={t:.6g} s reached without a steady state")
-    last = rec.history().steady_residual
-    if constant_slope and flowing and last.size and last[-1] <= opts.steady_rtol:
-        return finish("steady", f"at t_end={t:.6g} s, steady residual {last[-1]:.3g}")
-    if constant_slope and not flowing:
-        return finish("static", f"at rest at t_end={t:.6g} s")
-    return finish("completed", f"t_end={t:.6g} s, final state {state}")
+    run.dt = run.opts.dt_initial * run.t0 if run.opts.dt_max is None else run.opts.dt_max
+    return None
+
+
+def _end_of_run(run: _InclineRun, layer: _InclineLayer) -> Outcome:
+    """The status at t_stop: accelerating above mu_max, steady, static or completed."""
+    t, state = run.t, run.state
+    run.rec.snapshot(t, layer.alpha_of_t(t), state, run.col.x, force=True)
+    tan_end = math.tan(math.radians(layer.alpha_of_t(t)))
+    mu_max = run.thresholds["mu_max"]
+    if run.flowing and tan_end >= mu_max:
+        return "accelerating", f"tan(alpha)={tan_end:.6g} >= mu_max={mu_max:.6g}"
+    if layer.open_ended:
+        return "not_converged", f"t={t:.6g} s reached without a steady state"
+    last = run.rec.history().steady_residual
+    if layer.constant_slope and run.flowing and last.size and last[-1] <= run.opts.steady_rtol:
+        return "steady", f"at t_end={t:.6g} s, steady residual {last[-1]:.3g}"
+    if layer.constant_slope and not run.flowing:
+        return "static", f"at rest at t_end={t:.6g} s"
+    return "completed", f"t_end={t:.6g} s, final state {state}"

@@ -10,13 +10,13 @@ gravity across the gap :math:`P = P_w + \rho g (D - z)`.
 from __future__ import annotations
 
 import math
-import time
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from continuum.flows.column import MomentumColumn
-from continuum.flows.stepping import Recorder, advance, build_result, next_dt, step_balance
+from continuum.flows.stepping import Outcome, Recorder, TransientRun
 from continuum.flows.transient_types import (
     ARREST_FACTOR,
     FloatArray,
@@ -30,6 +30,8 @@ from continuum.flows.transient_types import (
 from continuum.laws.rheology import FrictionLaw
 from continuum.material import Material
 
+# ----------------------------------------------------------------------------- forcing
+
 
 def shear_pressure_faces(
     z_faces: FloatArray, gap: float, material: Material, p_wall: float, gravity: bool
@@ -38,6 +40,90 @@ def shear_pressure_faces(
     if not gravity:
         return np.full_like(z_faces, p_wall)
     return p_wall + material.rho * material.g * (gap - z_faces)
+
+
+def shear_state(col: MomentumColumn, u: FloatArray, i_reg: float) -> str:
+    """'flowing' where I > ARREST_FACTOR i_reg at some face, else 'static' (creeping)."""
+    return "flowing" if col.max_inertial_number(u) > ARREST_FACTOR * i_reg else "static"
+
+
+# ----------------------------------------------------------------------------- the cell
+
+
+@dataclass(frozen=True)
+class _ShearCell:
+    """The checked problem: material, law, gap D (m), wall pressure P_w (Pa), the top
+    wall's velocity V (m/s) or shear stress tau_w (Pa), gravity, grid, time horizon (s)
+    and initial profile (m/s)."""
+
+    material: Material
+    law: FrictionLaw
+    gap: float
+    p_wall: float
+    v_wall: float | None
+    tau_wall: float | None
+    gravity: bool
+    n_cells: int
+    n_eff: float
+    t0: float
+    t_stop: float
+    open_ended: bool
+    u0: FloatArray
+
+    @property
+    def top(self) -> str:
+        """The top wall's condition: 'velocity' (V given) or 'traction' (tau_w given)."""
+        return "velocity" if self.v_wall is not None else "traction"
+
+    @property
+    def u_scale(self) -> float:
+        """V, or sqrt(P_w / rho_p) D / d (m/s) under a given stress."""
+        if self.v_wall is not None:
+            return self.v_wall
+        return math.sqrt(self.p_wall / self.material.rho_p) * self.gap / self.material.d
+
+
+def _shear_cell(
+    material: Material,
+    law: FrictionLaw,
+    gap: float,
+    p_wall: float,
+    v_wall: float | None,
+    tau_wall: float | None,
+    gravity: bool,
+    n_cells: int,
+    n_eff: float,
+    t_end: float | None,
+    u_initial: ArrayLike | None,
+) -> _ShearCell:
+    """Check the inputs (ValueError naming the parameter and its range) and derive the
+    time horizon: t_end, or 1e6 inertial times d sqrt(rho_p / P_w) when open-ended."""
+    if not isinstance(material, Material):
+        msg = f"material must be a Material, got {type(material).__name__}"
+        raise ValueError(msg)
+    gap = in_range("gap", gap, 0.0, 1e3)
+    if gap < material.d:
+        msg = f"gap={gap} is out of range: gap must be >= the grain diameter d={material.d}"
+        raise ValueError(msg)
+    p_wall = in_range("p_wall", p_wall, 0.0, 1e9)
+    if (v_wall is None) == (tau_wall is None):
+        msg = "give exactly one of v_wall (m/s) and tau_wall (Pa)"
+        raise ValueError(msg)
+    if v_wall is not None:
+        v_wall = in_range("v_wall", v_wall, 0.0, 1e4)
+    if tau_wall is not None:
+        tau_wall = in_range("tau_wall", tau_wall, 0.0, 1e10)
+    n_cells = check_int("n_cells", n_cells, 2, 100_000)
+    n_eff = in_range("n_eff", n_eff, 1.0, math.inf, lower_closed=True)
+    t0 = material.d * math.sqrt(material.rho_p / p_wall)  # inertial time
+    open_ended = t_end is None
+    t_stop = 1e6 * t0 if t_end is None else in_range("t_end", t_end, 0.0, math.inf)
+    u0 = initial_profile(u_initial, n_cells)
+    return _ShearCell(material, law, gap, p_wall, v_wall, tau_wall, gravity, n_cells,
+                      n_eff, t0, t_stop, open_ended, u0)  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- driver
 
 
 def solve_shear_transient(
@@ -99,102 +185,68 @@ def solve_shear_transient(
         'not_converged', 'interrupted' or 'failed'.
     """
     opts = options if options is not None else TransientOptions()
-    if not isinstance(material, Material):
-        msg = f"material must be a Material, got {type(material).__name__}"
-        raise ValueError(msg)
-    gap = in_range("gap", gap, 0.0, 1e3)
-    if gap < material.d:
-        msg = f"gap={gap} is out of range: gap must be >= the grain diameter d={material.d}"
-        raise ValueError(msg)
-    p_wall = in_range("p_wall", p_wall, 0.0, 1e9)
-    if (v_wall is None) == (tau_wall is None):
-        msg = "give exactly one of v_wall (m/s) and tau_wall (Pa)"
-        raise ValueError(msg)
-    if v_wall is not None:
-        v_wall = in_range("v_wall", v_wall, 0.0, 1e4)
-    if tau_wall is not None:
-        tau_wall = in_range("tau_wall", tau_wall, 0.0, 1e10)
-    n_cells = check_int("n_cells", n_cells, 2, 100_000)
-    n_eff = in_range("n_eff", n_eff, 1.0, math.inf, lower_closed=True)
-    t0 = material.d * math.sqrt(material.rho_p / p_wall)  # inertial time
-    open_ended = t_end is None
-    t_stop = 1e6 * t0 if t_end is None else in_range("t_end", t_end, 0.0, math.inf)
-    u0 = initial_profile(u_initial, n_cells)
-
-    top = "velocity" if v_wall is not None else "traction"
-    col = MomentumColumn(n_cells, gap, material.rho, top=top)
-    p_faces = shear_pressure_faces(col.z_faces, gap, material, p_wall, gravity)
-    top_value = float(v_wall if v_wall is not None else tau_wall)
-    col.set_forcing(law, p_faces, 0.0, top_value, material.d, material.rho_p, n_eff, opts.i_reg)
+    # the problem: checked inputs and the time horizon
+    cell = _shear_cell(material, law, gap, p_wall, v_wall, tau_wall, gravity, n_cells, n_eff,
+                       t_end, u_initial)  # fmt: skip
+    # the column (no slip on the fixed wall, V or tau_w on the top wall) and its forcing
+    col = MomentumColumn(cell.n_cells, cell.gap, material.rho, top=cell.top)
+    _set_walls(col, cell, opts.i_reg)
     thresholds = {"mu_min": float(law.mu_min), "mu_max": float(law.mu_max)}
-    force_scale = p_wall / gap
-    if v_wall is not None:
-        u_scale = v_wall
-    else:
-        u_scale = math.sqrt(p_wall / material.rho_p) * gap / material.d
-    rec = Recorder(opts.snapshot_dt, on_snapshot)
-    wall0 = time.perf_counter()
-    n_newton = n_fipy = 0
-    finish = lambda status, detail="": build_result(  # noqa: E731
-        status, detail, geometry="shear", col=col, rec=rec, n_newton=n_newton,
-        n_fipy=n_fipy, t_start=wall0, thresholds=thresholds, options=opts,
-    )  # fmt: skip
-
-    def state_of(u: FloatArray) -> str:
-        return "flowing" if col.max_inertial_number(u) > ARREST_FACTOR * opts.i_reg else "static"
-
-    t = 0.0
-    col.x = u0.copy()
-    rec.snapshot(t, 0.0, state_of(u0), u0, force=True)
-    dt = opts.dt_initial * t0
-    last_rate: FloatArray | None = None
+    run = TransientRun("shear", col, Recorder(opts.snapshot_dt, on_snapshot), opts, cell.t0,
+                       cell.t_stop, cell.u_scale, thresholds)  # fmt: skip
+    run.begin(cell.u0, 0.0, shear_state(col, cell.u0, opts.i_reg))
+    # step and record until the steady state or t_end
+    outcome = None
     try:
-        while t < t_stop * (1.0 - 1e-12):
-            if len(rec.rows) >= opts.max_steps:
-                return finish("not_converged", f"max_steps={opts.max_steps} reached at t={t:.6g} s")
-            dt_cap = min(dt, t_stop - t)
-            if opts.dt_max is not None:
-                dt_cap = min(dt_cap, opts.dt_max)
-            ok, nit, nres, nasm, u_prev = advance(col, dt_cap, force_scale, last_rate, opts)
-            n_newton += nit
-            n_fipy += nasm
-            if not ok:
-                dt = dt_cap * 0.25
-                if dt < 1e-9 * t0:
-                    return finish("failed", f"at t={t:.6g} s, Newton residual {nres:.3g}")
-                continue
-            t += dt_cap
-            u_new = col.x.copy()
-            last_rate, du, mom, sres = step_balance(
-                u_prev, u_new, dt_cap, material.rho, col.dz, force_scale
-            )
-            basal = col.basal_stress(u_new)
-            drive = col.top_stress(u_new)
-            state = state_of(u_new)
-            row = (t, dt_cap, 0.0, state == "flowing", nit, nres, sres, float(u_new[-1]),
-                   float(np.mean(u_new)), basal, drive, mom)  # fmt: skip
-            rec.rows.append(row)
-            u_ref = max(float(np.max(np.abs(u_new))), 0.01 * u_scale)
-            dt = next_dt(dt_cap, nasm, du, u_ref, opts)
-            rec.snapshot(t, 0.0, state, u_new, force=False)
-            if open_ended and sres <= opts.steady_rtol:
-                rec.snapshot(t, 0.0, state, u_new, force=True)
-                status = "steady" if state == "flowing" else "static"
-                return finish(status, f"at t={t:.6g} s, steady residual {sres:.3g}")
+        while outcome is None and not run.time_is_up():
+            outcome = run.out_of_steps() or _time_step(run, cell)
     except KeyboardInterrupt:
-        rec.snapshot(t, 0.0, state_of(col.x), col.x, force=True)
-        return finish("interrupted", f"at t={t:.6g} s after {len(rec.rows)} steps")
+        outcome = run.interrupt(0.0, shear_state(col, col.x, opts.i_reg))
+    return run.finish(*(outcome or _end_of_run(run, cell)))
 
-    state = state_of(col.x)
-    rec.snapshot(t, 0.0, state, col.x, force=True)
-    if tau_wall is not None and tau_wall / p_wall >= law.mu_max:
-        return finish(
-            "accelerating", f"tau_wall / p_wall={tau_wall / p_wall:.6g} >= mu_max={law.mu_max:.6g}"
-        )
-    if open_ended:
-        return finish("not_converged", f"t={t:.6g} s reached without a steady state")
-    last = rec.history().steady_residual
-    if last.size and last[-1] <= opts.steady_rtol:
+
+def _set_walls(col: MomentumColumn, cell: _ShearCell, i_reg: float) -> None:
+    """Set the column's forcing: pressure, no body force along the walls, V or tau_w."""
+    p_faces = shear_pressure_faces(col.z_faces, cell.gap, cell.material, cell.p_wall,
+                                   cell.gravity)  # fmt: skip
+    top_value = float(cell.v_wall if cell.v_wall is not None else cell.tau_wall)
+    col.set_forcing(cell.law, p_faces, 0.0, top_value, cell.material.d, cell.material.rho_p,
+                    cell.n_eff, i_reg)  # fmt: skip
+
+
+def _time_step(run: TransientRun, cell: _ShearCell) -> Outcome | None:
+    """One implicit step, recorded (the driving is the top wall's stress), then the
+    steady-state test. Returns how the run ends, or None to go on."""
+    step = run.implicit_step(run.capped_dt(), cell.p_wall / cell.gap)
+    if not step.accepted:
+        return run.reject(step)
+    col, i_reg = run.col, run.opts.i_reg
+    state = shear_state(col, col.x, i_reg)
+    u, sres = run.accept(step, alpha_deg=0.0, flowing=state == "flowing",
+                         driving=col.top_stress(col.x))  # fmt: skip
+    run.rec.snapshot(run.t, 0.0, state, u, force=False)
+    if cell.open_ended and sres <= run.opts.steady_rtol:
+        run.rec.snapshot(run.t, 0.0, state, u, force=True)
         status = "steady" if state == "flowing" else "static"
-        return finish(status, f"at t_end={t:.6g} s, steady residual {last[-1]:.3g}")
-    return finish("completed", f"t_end={t:.6g} s, final state {state}")
+        return status, f"at t={run.t:.6g} s, steady residual {sres:.3g}"
+    return None
+
+
+def _end_of_run(run: TransientRun, cell: _ShearCell) -> Outcome:
+    """The status at t_stop: accelerating (tau_w / P_w >= mu_max), steady or completed."""
+    t, col = run.t, run.col
+    state = shear_state(col, col.x, run.opts.i_reg)
+    run.rec.snapshot(t, 0.0, state, col.x, force=True)
+    mu_max = cell.law.mu_max
+    if cell.tau_wall is not None and cell.tau_wall / cell.p_wall >= mu_max:
+        return (
+            "accelerating",
+            f"tau_wall / p_wall={cell.tau_wall / cell.p_wall:.6g} >= mu_max={mu_max:.6g}",
+        )
+    if cell.open_ended:
+        return "not_converged", f"t={t:.6g} s reached without a steady state"
+    last = run.rec.history().steady_residual
+    if last.size and last[-1] <= run.opts.steady_rtol:
+        status = "steady" if state == "flowing" else "static"
+        return status, f"at t_end={t:.6g} s, steady residual {last[-1]:.3g}"
+    return "completed", f"t_end={t:.6g} s, final state {state}"
