@@ -59,6 +59,8 @@ class MomentumColumn:
     """
 
     def __init__(self, n_cells: int, length: float, rho: float, top: str) -> None:
+        """n_cells finite volumes on 0 < z < length (m), bulk density rho (kg/m^3); the
+        top face z = length carries a prescribed ``"traction"`` or ``"velocity"``."""
         import fipy as fp
 
         self.n = n_cells
@@ -70,9 +72,23 @@ class MomentumColumn:
         self.z_faces = np.asarray(self.mesh.faceCenters.value[0], dtype=float)
         self.x = np.zeros(n_cells)
         self.x_old = np.zeros(n_cells)
+        self._build_increment_equation()
+        # forcing (set by set_forcing)
+        self.law: FrictionLaw | None = None
+        self.p_faces = np.zeros(n_cells + 1)
+        self.c_faces = np.zeros(n_cells + 1)
+        self.body = 0.0
+        self.top_value = 0.0
+        self.i_reg = 1e-6
+
+    def _build_increment_equation(self) -> None:
+        """The FiPy equation of the Newton increment (class docstring): delta vanishes at
+        the base, and on the top face under a prescribed velocity."""
+        import fipy as fp
+
         self.delta = fp.CellVariable(mesh=self.mesh, value=0.0)
         self.delta.constrain(0.0, self.mesh.facesLeft)
-        if top == "velocity":
+        if self.top == "velocity":
             self.delta.constrain(0.0, self.mesh.facesRight)
         self.coeff = fp.FaceVariable(mesh=self.mesh, value=0.0)
         self.mass = fp.CellVariable(mesh=self.mesh, value=0.0)
@@ -84,13 +100,6 @@ class MomentumColumn:
         # keep the assembled matrix and right-hand side for chord steps (see step)
         self.eq.cacheMatrix()
         self.eq.cacheRHSvector()
-        # forcing (set by set_forcing)
-        self.law: FrictionLaw | None = None
-        self.p_faces = np.zeros(n_cells + 1)
-        self.c_faces = np.zeros(n_cells + 1)
-        self.body = 0.0
-        self.top_value = 0.0
-        self.i_reg = 1e-6
 
     def set_forcing(
         self,
@@ -115,6 +124,8 @@ class MomentumColumn:
 
     # --- constitutive law at faces -------------------------------------------------
     def face_shear_rate(self, u: FloatArray) -> FloatArray:
+        """du/dz (1/s) at the faces: no slip at the base (half cell), the wall velocity
+        on a moving top (half cell), 0 on a traction top (its stress is prescribed)."""
         g = np.empty(self.n + 1)
         g[0] = u[0] / (0.5 * self.dz)
         g[1:-1] = np.diff(u) / self.dz
@@ -148,6 +159,8 @@ class MomentumColumn:
         return tau, dtau, i_abs
 
     def residual(self, u: FloatArray, u_old: FloatArray, dt: float) -> FloatArray:
+        """R(u) = rho (u - u_old) / dt - d(tau)/dz - body (N/m^3) per cell, zero at the
+        backward-Euler solution."""
         tau, _, _ = self.stress(self.face_shear_rate(u))
         return self.rho * (u - u_old) / dt - np.diff(tau) / self.dz - self.body
 
@@ -169,50 +182,53 @@ class MomentumColumn:
         fresh FiPy assembly follows as soon as a chord step gains less than a factor 3.
         FiPy's assembly is ~90 % of the run time (docs/transient.md).
         """
+        x, r = self._starting_iterate(dt, guess)
+        res = float(np.max(np.abs(r))) / force_scale
+        if res <= rtol:
+            self.x = x
+            return True, 0, res, 0
+        self.mass.setValue(self.rho / dt)
+        lu, rhs_scale, chord_next, n_asm = None, 1.0, False, 0
+        for it in range(1, max_newton + 1):
+            chord = chord_next and lu is not None
+            if chord:
+                step = lu.solve(rhs_scale * r)
+            else:
+                step = self._assembled_direction(x, r)
+                n_asm += 1
+                lu, rhs_scale = self._factorise(r)
+            # Line search on the convex energy of the implicit step (see _line_search).
+            r_before = float(np.max(np.abs(r)))
+            _, x, r = self._line_search(x, r, step, dt)
+            res = float(np.max(np.abs(r))) / force_scale
+            chord_next = chord_pays(float(np.max(np.abs(r))), r_before, chord)
+            if newton_converged(res, step, x, rtol):
+                self.x = x
+                return True, it, res, n_asm
+        return False, max_newton, res, n_asm
+
+    def _starting_iterate(
+        self, dt: float, guess: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray]:
+        """Newton's first iterate and its residual: u_old, or the guess if its residual
+        has the smaller 2-norm."""
         x = self.x_old.copy()
         r = self.residual(x, self.x_old, dt)
         if guess is not None:
             r_guess = self.residual(guess, self.x_old, dt)
             if np.linalg.norm(r_guess) < np.linalg.norm(r):
                 x, r = guess.copy(), r_guess
-        res = float(np.max(np.abs(r))) / force_scale
-        if res <= rtol:
-            self.x = x
-            return True, 0, res, 0
-        self.mass.setValue(self.rho / dt)
-        lu = None
-        rhs_scale = 1.0
-        chord_next = False
-        n_asm = 0
-        for it in range(1, max_newton + 1):
-            chord = chord_next and lu is not None
-            if chord:
-                step = lu.solve(rhs_scale * r)
-            else:
-                _, dtau, _ = self.stress(self.face_shear_rate(x))
-                self.coeff.setValue(dtau)
-                self.rhs.setValue(r)
-                self.delta.setValue(0.0)
-                self.eq.solve(var=self.delta)
-                n_asm += 1
-                step = np.array(self.delta.value, dtype=float)
-                lu, rhs_scale = self._factorise(r)
-            # Line search on the convex energy of the implicit step (see _line_search).
-            r_before = float(np.max(np.abs(r)))
-            _, trial, r_trial = self._line_search(x, r, step, dt)
-            x, r = trial, r_trial
-            res = float(np.max(np.abs(r))) / force_scale
-            gain = float(np.max(np.abs(r))) / r_before if r_before > 0.0 else 0.0
-            chord_next = gain < (0.3 if chord else 0.1)
-            # Converged, or stagnating at round-off: in the stiff creeping branch
-            # (viscosity ~ 1/i_reg) a velocity round-off of eps |u| alone gives a
-            # residual near rtol, so a step at round-off level with a small residual
-            # is accepted too.
-            at_roundoff = float(np.max(np.abs(step))) <= 64.0 * _EPS * float(np.max(np.abs(x)))
-            if res <= rtol or (at_roundoff and res <= 1e3 * rtol):
-                self.x = x
-                return True, it, res, n_asm
-        return False, max_newton, res, n_asm
+        return x, r
+
+    def _assembled_direction(self, x: FloatArray, r: FloatArray) -> FloatArray:
+        """The Newton increment from a fresh FiPy assembly and solve at x (see class
+        docstring): the tangent dtau/dgamma at the faces, the residual as source."""
+        _, dtau, _ = self.stress(self.face_shear_rate(x))
+        self.coeff.setValue(dtau)
+        self.rhs.setValue(r)
+        self.delta.setValue(0.0)
+        self.eq.solve(var=self.delta)
+        return np.array(self.delta.value, dtype=float)
 
     def _factorise(self, r: FloatArray):
         """LU factors of the matrix FiPy just assembled, and the map R -> its RHS."""
@@ -266,14 +282,36 @@ class MomentumColumn:
         return lam, trial, r_trial
 
     def basal_stress(self, u: FloatArray) -> float:
+        """Shear stress on the base (Pa)."""
         tau, _, _ = self.stress(self.face_shear_rate(u))
         return float(tau[0])
 
     def top_stress(self, u: FloatArray) -> float:
+        """Shear stress on the top face (Pa)."""
         tau, _, _ = self.stress(self.face_shear_rate(u))
         return float(tau[-1])
 
     def max_inertial_number(self, u: FloatArray) -> float:
+        """Largest I at the faces (the stress-free top of a traction column excluded)."""
         _, _, i_abs = self.stress(self.face_shear_rate(u))
         inner = i_abs[:-1] if self.top == "traction" else i_abs
         return float(np.max(inner))
+
+
+def chord_pays(r_after: float, r_before: float, chord: bool) -> bool:
+    """Reuse the last LU factors next (a chord step) when the residual max|R| fell from
+    r_before to r_after by more than 10 after a fresh assembly, or 3 after a chord step."""
+    gain = r_after / r_before if r_before > 0.0 else 0.0
+    return gain < (0.3 if chord else 0.1)
+
+
+def newton_converged(res: float, step: FloatArray, x: FloatArray, rtol: float) -> bool:
+    """Newton stops at a residual res <= rtol (over the force scale), or when the
+    increment is at round-off, max|step| <= 64 eps max|x|, and res <= 1e3 rtol.
+
+    In the stiff creeping branch (viscosity ~ 1/i_reg) a velocity round-off of eps |u|
+    alone gives a residual near rtol, so a step at round-off with a small residual is
+    accepted too.
+    """
+    at_roundoff = float(np.max(np.abs(step))) <= 64.0 * _EPS * float(np.max(np.abs(x)))
+    return res <= rtol or (at_roundoff and res <= 1e3 * rtol)
