@@ -2,24 +2,22 @@ r"""Transient inclined plane: start-up, steady flow, arrest and the hysteresis l
 
 .. math:: \rho\,\partial_t u = \partial_z \tau + \rho g \sin\alpha(t)
 
-on 0 < z < h, no slip at z = 0. The modified
-pressure :math:`P = \rho g (h - z + d)\cos\alpha` (physics notes, "Modified
-pressure") comes with the traction :math:`\tau(h) = \rho g d \sin\alpha` at the free
-surface, so that :math:`\tau/P = \tan\alpha` at every depth in steady flow, as in
-the steady model; the hydrostatic option uses :math:`P = \rho g (h - z)\cos\alpha`
-and a stress-free surface.
+on 0 < z < h, no slip at z = 0. The modified pressure
+:math:`P = \rho g (h - z + d)\cos\alpha` (physics notes, "Modified pressure") comes with
+the traction :math:`\tau(h) = \rho g d \sin\alpha` at the free surface, so that
+:math:`\tau/P = \tan\alpha` at every depth in steady flow, as in the steady model; the
+hydrostatic option uses :math:`P = \rho g (h - z)\cos\alpha` and a stress-free surface.
 
-Hysteresis: the *layer* carries a state, ``static`` or
-``flowing``, from step to step, because the thresholds mu_s(h) and mu_d(h) belong
-to the whole layer of thickness h (physics notes, "Thickness dependence"). A static
-layer is held exactly at rest and starts flowing only when
-:math:`\tan\alpha > \mu_s(h)`; a flowing layer obeys the law with threshold
-:math:`\mu_d(h)` and is declared arrested (u set to 0, state ``static``) when
-:math:`\tan\alpha \le \mu_d(h)` and its inertial number has fallen below
+Hysteresis: the *layer* carries a state, ``static`` or ``flowing``, from step to step,
+because the thresholds mu_s(h) and mu_d(h) belong to the whole layer of thickness h
+(physics notes, "Thickness dependence"). A static layer is held exactly at rest and
+starts flowing only when :math:`\tan\alpha > \mu_s(h)`; a flowing layer obeys the law
+with threshold :math:`\mu_d(h)` and is declared arrested (u set to 0, state ``static``)
+when :math:`\tan\alpha \le \mu_d(h)` and its inertial number has fallen below
 :math:`I_{arrest} = 100\,I_{reg}` everywhere, i.e. it has decelerated into the
 regularised static (creeping) branch. No steady flow exists for
-:math:`\tan\alpha \le \mu_d(h)`, at any I, so this cannot stop a real flow.
-Ramping alpha up and down slowly traces the hysteresis loop.
+:math:`\tan\alpha \le \mu_d(h)`, at any I, so this cannot stop a real flow. Ramping
+alpha up and down slowly traces the hysteresis loop.
 """
 
 from __future__ import annotations
@@ -95,10 +93,10 @@ def incline_forcing(
     """
     rho, g, d = material.rho, material.g, material.d
     a = math.radians(alpha_deg)
+    sin_a = math.sin(a)
     p_faces = incline_pressure_faces(z_faces, h, material, a, pressure)
-    top = rho * g * d * math.sin(a) if pressure == "modified" else 0.0
-    driving = rho * g * h * math.sin(math.radians(alpha_deg)) + top
-    return InclineForcing(alpha_deg, p_faces, rho * g * math.sin(a), top, driving)
+    top = rho * g * d * sin_a if pressure == "modified" else 0.0
+    return InclineForcing(alpha_deg, p_faces, rho * g * sin_a, top, rho * g * h * sin_a + top)
 
 
 def slope_function(alpha_deg: float | Callable[[float], float]) -> Callable[[float], float]:
@@ -166,6 +164,7 @@ class _InclineLayer:
 
     @property
     def thresholds(self) -> dict[str, float]:
+        """mu_s(h), mu_d(h) and the flowing law's mu_max, as reported in the result."""
         return {"mu_s_h": self.mu_s_h, "mu_d_h": self.mu_d_h, "mu_max": float(self.flow_law.mu_max)}
 
 
@@ -334,6 +333,7 @@ class _InclineRun(TransientRun):
 
     @property
     def state(self) -> str:
+        """'flowing' or 'static'."""
         return "flowing" if self.flowing else "static"
 
 

@@ -31,7 +31,7 @@ records both sides (:class:`StepHistory`).
 Where things are
 ----------------
 * :mod:`continuum.flows.incline_transient`: the inclined-plane driver, its forcing and
-  the static/flowing hysteresis of the layer;
+  the static/flowing state of the layer (thresholds mu_s(h) and mu_d(h): hysteresis);
 * :mod:`continuum.flows.shear_transient`: the plane-shear driver;
 * :mod:`continuum.flows.column`: the implicit momentum column (FiPy mesh, constitutive
   law at the faces, residual, Newton and chord steps, line search, regularisation);
