@@ -109,8 +109,8 @@ def _profile(n: int) -> dict:
         "total_s": float(st.total_tt),
         "fipy_term_solve_s": cum("fipy/terms/term.py", "solve"),
         "fipy_assembly_s": cum("fipy/terms/term.py", "_prepareLinearSystem"),
-        "residual_s": cum("continuum/flows/transient.py", "residual"),
-        "chord_lu_s": cum("continuum/flows/transient.py", "_factorise"),
+        "residual_s": cum("continuum/flows/column.py", "residual"),
+        "chord_lu_s": cum("continuum/flows/column.py", "_factorise"),
     }
 
 
