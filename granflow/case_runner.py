@@ -45,6 +45,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from granflow.cli.output import echo, json_safe
+
 CASE_FILE = "case.toml"
 RUN_FILE = "run.py"
 RESERVED_KEYS = ("case", "fast")
@@ -447,21 +449,6 @@ def _version() -> str:
         return "unknown"
 
 
-def _jsonable(x: Any) -> Any:
-    """Plain JSON types; non-finite floats become strings ("nan", "inf")."""
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, Path):
-        return str(x)
-    if hasattr(x, "item") and callable(x.item):  # numpy scalar
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return str(x)
-    return x
-
-
 def _previous_files(out: Path) -> set[str]:
     """Names of the files a previous run recorded in ``out/run.json`` (plain names only)."""
     try:
@@ -526,8 +513,14 @@ def run_case(
         "source": source or str(case.path / CASE_FILE),
         "fast": fast,
         "figure_format": fig_format,
-        "parameters": dict(params),
-        "units": {k: p.unit for k, p in case.parameters.items()},
+        "parameters": echo(dict(params)),
+        # mirrors the record: the parameters' units under "parameters" (docs/cli.md)
+        "units": {
+            "parameters": {k: p.unit for k, p in case.parameters.items()},
+            "wall_time_s": "s",
+            "compute_time_s": "s",
+            "cpu_time_s": "s",
+        },
         "granflow_version": _version(),
         "git": _git_revision(case.path),
         "python": platform.python_version(),
@@ -590,7 +583,7 @@ def run_case(
         (out / name).unlink(missing_ok=True)
     record["removed_from_previous_run"] = stale
     run_json = out / "run.json"
-    run_json.write_text(json.dumps(_jsonable(record), indent=2) + "\n")
+    run_json.write_text(json.dumps(json_safe(record), indent=2, allow_nan=False) + "\n")
     return CaseRun(
         case.name,
         out,

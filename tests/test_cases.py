@@ -15,6 +15,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from cli_walk import dialect_problems
 from scipy.optimize import brentq
 
 from granflow import case_runner as cr
@@ -76,6 +77,8 @@ def test_case_runs_fast_and_passes_its_checks(name, fast_runs):
     assert rec["check"] == "passed"
     assert rec["fast"] is True
     assert rec["solvers"], "run.json must list the status of every solver"
+    problems = dialect_problems(rec)
+    assert not problems, f"run.json breaks the JSON dialect of docs/cli.md: {problems}"
     assert rec["granflow_version"] != "unknown"
     if (ROOT / ".git").exists():
         assert re.fullmatch(r"[0-9a-f]{40}", rec["git"]["revision"])
@@ -137,13 +140,13 @@ def test_phase_diagram_physics(fast_runs):
     assert results["mu_d"] < min(float(r["mu"]) for r in by[3])
     assert results["mu_inf"] == pytest.approx(0.4994, abs=2e-3)
     assert max(float(r["mu"]) for r in by[3]) <= results["mu_inf"] + 1e-3
-    assert results["I_inf"] == pytest.approx(1.0, abs=0.02)
+    assert results["i_inf"] == pytest.approx(1.0, abs=0.02)
     # eq. (3) fits the lower half of the liquid branch: every point there within 2 %
     v3 = {float(r["mu"]): float(r["v"]) for r in by[3]}
     lo, hi = results["fit_range"]
     for mu, v in v3.items():
         if lo <= mu <= hi:
-            v_eq3 = results["I_d"] / math.log(results["dmu"] / (mu - results["mu_d"]))
+            v_eq3 = results["i_d"] / math.log(results["dmu"] / (mu - results["mu_d"]))
             assert v_eq3 == pytest.approx(v, rel=0.02)
 
 

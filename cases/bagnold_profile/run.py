@@ -285,7 +285,7 @@ def report(result: BagnoldProfiles) -> dict[str, Any]:
     ]
     m = result.material
     vs = m.velocity_scale
-    results: dict[str, Any] = {"I": result.profiles["modified"].i_flow}
+    results: dict[str, Any] = {"i": result.profiles["modified"].i_flow}
     for name, r in result.profiles.items():
         results[name] = {
             "u_surface_over_sqrt_gd": None if r.u_surface is None else r.u_surface / vs,

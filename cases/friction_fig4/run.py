@@ -25,6 +25,7 @@ from continuum.laws.rheology import ExponentialLaw
 from core_grain.friction import Collapse, Transient, collapse, transients
 from core_grain.gas import GasSweep, gas_sweep
 from granflow.case_runner import Parameter
+from granflow.cli.output import FIT_STATUS, coded_status
 
 _POS = {"lo": 0.0, "lo_open": True}
 PARAMETERS = {
@@ -208,7 +209,11 @@ def report(result: FrictionFig4) -> dict[str, Any]:
     rep, coll, gas = result.law_report, result.collapse, result.gas
     solvers = [
         {"name": "steady curve", "status": rep.curve.status, "message": rep.curve.message},
-        {"name": "eq. (6) fit", "status": rep.status, "message": rep.message},
+        # the fit's integer status as a word, the code kept (docs/cli.md)
+        {
+            "name": "eq. (6) fit",
+            **coded_status({"status": rep.status, "message": rep.message}, FIT_STATUS),
+        },
         {"name": "collapse", "status": coll.status, "message": coll.message},
         {"name": "gas sweep", "status": gas.status, "message": gas.message},
     ]

@@ -26,6 +26,7 @@ from continuum.fronts.model import FrontRheology, params_from_grain
 from continuum.fronts.scenarios import ScenarioResult, erodible_front
 from core_grain.params import GrainParams
 from granflow.case_runner import Parameter
+from granflow.cli.output import front_statuses
 
 # Parameters (values and [fast] overrides in case.toml)
 PARAMETERS = {
@@ -271,20 +272,21 @@ def report(result: ErodibleFronts) -> dict[str, Any]:
     """Status of every run and the measured slopes against the seed's, for run.json."""
     solvers = []
     for res in [*result.runs, result.weak]:
-        solvers.append(
+        # the integer statuses as words, the codes kept (docs/cli.md)
+        solvers.append(front_statuses(
             {"name": f"erodible_front {int(res.setup['cells'])} cells, "
                      f"V_e = {res.model.erosion_speed:g}",
              "status": res.status, "message": res.message, "steps": res.run.steps,
              "retries": res.run.retries, "mass_error": res.run.mass_error,
              "measure_status": res.measurement.status,
              "measure_message": res.measurement.message}
-        )  # fmt: skip
+        ))  # fmt: skip
     fine = result.finest
     a_inf, a_d = seed_slopes(fine)
     m = fine.measurement
     results = {
-        "finest": fine.summary(),
-        "weak_entrainment": result.weak.summary(),
+        "finest": front_statuses(fine.summary()),
+        "weak_entrainment": front_statuses(result.weak.summary()),
         "cells": [int(r.setup["cells"]) for r in result.runs],
         "front_slope_deg": [r.measurement.front_slope_deg for r in result.runs],
         "interface_slope_deg": [r.measurement.interface_slope_deg for r in result.runs],

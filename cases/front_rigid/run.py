@@ -25,6 +25,7 @@ from continuum.fronts.model import FrontRheology, params_from_grain
 from continuum.fronts.scenarios import ScenarioResult, rigid_front
 from core_grain.params import GrainParams
 from granflow.case_runner import Parameter
+from granflow.cli.output import front_statuses
 
 # Parameters (values and [fast] overrides in case.toml)
 PARAMETERS = {
@@ -195,16 +196,18 @@ def report(result: RigidFronts) -> dict[str, Any]:
     """Status of every run and of the wave ODE, and the figures of merit."""
     solvers = []
     for res in result.runs:
-        solvers.append(
+        # the integer statuses as words, the codes kept (docs/cli.md)
+        solvers.append(front_statuses(
             {"name": f"rigid_front {int(res.setup['cells'])} cells", "status": res.status,
              "message": res.message, "steps": res.run.steps, "retries": res.run.retries,
              "mass_error": res.run.mass_error, "measure_status": res.measurement.status,
              "measure_message": res.measurement.message}
-        )  # fmt: skip
+        ))  # fmt: skip
     wave = result.finest.wave
     assert wave is not None
-    solvers.append({"name": "travelling_wave ODE", "status": wave.status, "message": wave.message})
-    fine = result.finest.summary()
+    ode = {"name": "travelling_wave ODE", "status": wave.status, "message": wave.message}
+    solvers.append(front_statuses(ode))
+    fine = front_statuses(result.finest.summary())
     results = {
         "finest": fine,
         "cells": [int(r.setup["cells"]) for r in result.runs],

@@ -395,10 +395,14 @@ def report(result: Hysteresis) -> dict[str, Any]:
     r = result.ramp
     n_static = {k: int(np.count_nonzero(v.state == "static")) for k, v in result.rules.items()}
     solvers = [
-        {"name": "threshold_curves", "status": "ok", "n_alpha": int(result.curves.alpha_deg.size)},
+        {"name": "threshold_curves", "status": "ok",
+         "message": f"h_start and h_stop at {result.curves.alpha_deg.size} slopes",
+         "n_alpha": int(result.curves.alpha_deg.size)},
         *(
             {"name": f"flow_rule {k}", "status": "ok" if np.all(v.state == "flowing") else
-             "some points not flowing", "points": int(v.state.size), "static": n_static[k]}
+             "partial", "message": f"{np.count_nonzero(v.state == 'flowing')} of {v.state.size}"
+             f" points flowing, {n_static[k]} static", "points": int(v.state.size),
+             "static": n_static[k]}
             for k, v in result.rules.items()
         ),
         {"name": "solve_incline_transient (slope ramp)", "status": r.status, "message": r.message,

@@ -311,8 +311,9 @@ def report(result: PhaseDiagram) -> dict[str, Any]:
                 "rtol": traj.rtol,
             }
         )
+    # run.json keys in the JSON dialect of docs/cli.md: the inertial number is spelled i
     results = {
-        k: getattr(tr, k)
+        k.lower(): getattr(tr, k)
         for k in (
             "mu_s",
             "mu_d",

@@ -223,12 +223,13 @@ def report(result: PlaneShear) -> dict[str, Any]:
     ]  # fmt: skip
     solvers += [
         {"name": f"band_thickness_curve N={c.n_eff:g}", "status": "ok",
+         "message": f"band thickness at {c.p_wall_over_rho_g_d.size} wall pressures",
          "points": int(c.p_wall_over_rho_g_d.size)}
         for c in result.bands
     ]  # fmt: skip
     results = {
         "no_gravity": [
-            {"n_eff": r.n_eff, "I": float(r.I[0]) if r.I is not None else None,
+            {"n_eff": r.n_eff, "i": float(r.I[0]) if r.I is not None else None,
              "mu_wall": r.tau / r.p_wall}
             for r in result.no_gravity
         ],

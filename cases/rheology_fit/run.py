@@ -21,6 +21,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from continuum.laws.fitting import FitResult, fit_law
+from granflow.cli.output import FIT_STATUS, coded_status
 from granflow.io.friction_data import FrictionData, load_friction_data
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "data"
@@ -163,13 +164,17 @@ def write(result: RheologyFit, outdir: str | Path) -> list[Path]:
 
 def report(result: RheologyFit) -> dict:
     """Status of every fit, for the runner's run.json."""
+    # the fits' integer statuses as words, the codes kept (docs/cli.md)
     solvers = [
-        {"name": f"{label}: {law}", "status": fit.status, "message": fit.message}
+        {
+            "name": f"{label}: {law}",
+            **coded_status({"status": fit.status, "message": fit.message}, FIT_STATUS),
+        }
         for label, fits in (("all bins", result.fits), ("bulk", result.bulk_fits))
         for law, fit in fits.items()
     ]
     results = {
-        f"{label} {law}": dict(zip(fit.param_names, fit.values, strict=True))
+        f"{label}_{law}": dict(zip(fit.param_names, fit.values, strict=True))
         for label, fits in (("all", result.fits), ("bulk", result.bulk_fits))
         for law, fit in fits.items()
     }

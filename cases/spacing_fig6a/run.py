@@ -150,7 +150,7 @@ def write(result: SpacingFig6a, outdir: str | Path) -> list[Path]:
 
 def report(result: SpacingFig6a) -> dict[str, Any]:
     solvers = []
-    results = {}
+    sweeps = []  # one entry per (e, f): a list, since "e=0,f=0" is no key of the JSON dialect
     for sw in result.sweeps:
         key = f"e={sw.e:g},f={sw.f:g}"
         solvers.append(
@@ -165,10 +165,11 @@ def report(result: SpacingFig6a) -> dict[str, Any]:
         )
         d = sw.as_dict()
         d.pop("points")
-        results[key] = {
-            k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()
-        }
-    return {"solvers": solvers, "results": results}
+        for k, v in d.items():
+            if isinstance(v, float) and not math.isfinite(v):
+                d[k] = None
+        sweeps.append(d)
+    return {"solvers": solvers, "results": {"sweeps": sweeps}}
 
 
 if __name__ == "__main__":

@@ -226,7 +226,7 @@ def report(result: Fig3) -> dict[str, Any]:
     solvers.append(
         {
             "name": "triple point",
-            "status": "converged" if math.isfinite(result.e_star) else "not computed",
+            "status": "converged" if math.isfinite(result.e_star) else "not-computed",
             "message": result.e_star_message,
         }
     )
@@ -236,8 +236,8 @@ def report(result: Fig3) -> dict[str, Any]:
         "e": [t.e for t in result.sweep_e],
         "mu_d_of_e": [t.mu_d for t in result.sweep_e],
         "mu_inf_of_e": [t.mu_inf for t in result.sweep_e],
-        "I_d_of_e": [t.I_d for t in result.sweep_e],
-        "I_inf_of_e": [t.I_inf for t in result.sweep_e],
+        "i_d_of_e": [t.I_d for t in result.sweep_e],
+        "i_inf_of_e": [t.I_inf for t in result.sweep_e],
         "e_star": result.e_star,
         "e_star_bracket": list(result.e_star_bracket),
     }

@@ -6,12 +6,11 @@ See :mod:`granflow.case_runner` for the case layout and the parameter layering.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 from granflow import case_runner as cr
-from granflow.cli.options import json_safe
+from granflow.cli.output import add_json_options, echo, emit_json
 from granflow.progress import StepProgress
 
 _EXAMPLES = """\
@@ -49,12 +48,12 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
         dest="fig_format",
         help="figure format (default: png; svg and pdf are vector)",
     )
-    p.add_argument("--json", action="store_true", help="print one JSON object (run.json)")
+    add_json_options(p, help="print one JSON object (the record of run.json, with outdir)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, print nothing but errors")
 
 
 def _add_listing_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_json_options(p)
     p.add_argument(
         "--quiet", action="store_true", help="no text output (--json still prints its object)"
     )
@@ -117,7 +116,8 @@ def _list(args: argparse.Namespace) -> int:
     cases = cr.discover()
     if args.json:
         rows = [{"name": c.name, "summary": c.summary, "path": str(c.path)} for c in cases]
-        print(json.dumps({"cases": rows}))
+        message = f"{len(rows)} cases"
+        emit_json({"status": "ok", "message": message, "cases": rows}, args.pretty)
         return 0
     if args.quiet:
         return 0
@@ -133,8 +133,8 @@ def _show(args: argparse.Namespace) -> int:
     rows = [
         {
             "name": k,
-            "default": defaults.get(k),
-            "fast": fast.get(k),
+            "default": echo(defaults.get(k)),
+            "fast": echo(fast.get(k)),
             "unit": p.unit,
             "allowed": p.allowed(),
             "help": p.help,
@@ -142,8 +142,14 @@ def _show(args: argparse.Namespace) -> int:
         for k, p in case.parameters.items()
     ]
     if args.json:
-        out = {"case": case.name, "summary": case.summary, "parameters": rows}
-        print(json.dumps(json_safe(out)))
+        out = {
+            "status": "ok",
+            "message": f"case {case.name}: {len(rows)} parameters",
+            "case": case.name,
+            "summary": case.summary,
+            "parameters": rows,
+        }
+        emit_json(out, args.pretty)
         return 0
     if args.quiet:
         return 0
@@ -175,7 +181,7 @@ def _execute(
             fig_format=args.fig_format,
         )
     if args.json:
-        print(json.dumps(cr._jsonable({**res.record, "outdir": str(res.outdir)})))
+        emit_json({**res.record, "outdir": str(res.outdir)}, args.pretty)
     elif not args.quiet:
         print(f"{res.case}: {res.status} in {res.wall_time:.1f} s: {res.message}")
         print(f"output in {res.outdir}/")

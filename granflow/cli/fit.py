@@ -9,12 +9,18 @@ Examples::
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
+from typing import Any
 
 from continuum.laws.fitting import LAWS, FitResult, fit_law
-from granflow.cli.options import json_safe
+from granflow.cli.output import (
+    DIMENSIONLESS,
+    FIT_STATUS,
+    add_json_options,
+    coded_status,
+    emit_json,
+)
 from granflow.io.friction_data import load_friction_data
 
 _FIT_EXAMPLES = """\
@@ -42,7 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--law", choices=LAWS, default="exponential", help="law to fit (default: %(default)s)"
     )
-    p.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    add_json_options(p)
     p.add_argument("--plot", metavar="FILE", help="save data and fit (png, svg or pdf)")
     p.add_argument(
         "--relative-sigma",
@@ -66,6 +72,25 @@ def _text(fit: FitResult, source: str) -> str:
     return "\n".join(lines)
 
 
+def fit_json(fit: FitResult, source: str) -> dict[str, Any]:
+    """``fit --json``: the fitted parameters under ``fitted`` (``params`` is for inputs)."""
+    d = {("fitted" if k == "params" else k): v for k, v in fit.to_dict().items()}
+    out = coded_status(d, FIT_STATUS)
+    out["data"] = source
+    per_param = dict.fromkeys(fit.param_names, DIMENSIONLESS)
+    out["units"] = {
+        "fitted": per_param,
+        "uncertainties": per_param,
+        "uncertainties_scaled": per_param,
+        "mu_min": DIMENSIONLESS,
+        "mu_max": DIMENSIONLESS,
+        "i_range": DIMENSIONLESS,
+        "rms": DIMENSIONLESS,
+        "residuals": DIMENSIONLESS,
+    }
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     data = load_friction_data(args.data)
     fit = fit_law(data.i, data.mu, data.sigma, law=args.law, absolute_sigma=not args.relative_sigma)
@@ -75,11 +100,10 @@ def run(args: argparse.Namespace) -> int:
         ax = plot_fits(data, [fit], title=f"{args.law} law fitted to {Path(data.source).name}")
         save_figure(ax.figure, args.plot)
     if args.json:
-        out = fit.to_dict()
-        out["data"] = data.source
+        out = fit_json(fit, data.source)
         if args.plot:
             out["plot"] = str(args.plot)
-        print(json.dumps(json_safe(out), allow_nan=False))
+        emit_json(out, args.pretty)
     elif not args.quiet:
         print(_text(fit, data.source))
     # A converged fit with a degenerate parameter is reported, not an error.

@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,11 +31,81 @@ from granflow.cli.options import (
     add_output_options,
     add_shear_cell_options,
     add_thickness_options,
-    json_safe,
     law_from_args,
     material_from_args,
     thickness_from_args,
 )
+from granflow.cli.output import DIMENSIONLESS, echo, emit_json
+
+MATERIAL_UNITS: dict[str, str] = {"d": "m", "rho_p": "kg/m^3", "phi": "1", "g": "m/s^2"}
+"""SI units of the ``material`` block (continuum.material.Material)."""
+
+
+def echo_setup(out: dict[str, Any], args: argparse.Namespace, keys: tuple[str, ...]) -> None:
+    """Round the echoed inputs of a steady flow's JSON in place: ``keys``, material, law.
+
+    The law is echoed only when it was given (``--law jop|exponential`` and their
+    defaults); ``--law grain`` computes it, so its parameters keep every digit.
+    """
+    for k in keys:
+        out[k] = echo(out[k])
+    out["material"] = echo(out["material"])
+    if out.get("law") is not None and args.law != "grain":
+        out["law"] = echo(out["law"])
+
+
+def _law_units(law: dict[str, Any] | None) -> dict[str, str]:
+    return {k: DIMENSIONLESS for k in (law or {}) if k != "name"}
+
+
+def incline_json(r, args: argparse.Namespace) -> dict[str, Any]:  # type: ignore[no-untyped-def]
+    """``incline --json``: the steady layer (SI), the inertial number spelled ``i``."""
+    out = {("i" if k == "I" else k): v for k, v in r.to_dict().items()}
+    echo_setup(out, args, ("alpha_deg", "h", "n_eff"))
+    units = {("i" if k == "I" else k): u for k, u in out["units"].items()}
+    units.update(
+        {
+            "h_over_d": DIMENSIONLESS,
+            "n_eff": DIMENSIONLESS,
+            "material": MATERIAL_UNITS,
+            "law": _law_units(out["law"]),
+            "mu_s_h": DIMENSIONLESS,
+            "mu_d_h": DIMENSIONLESS,
+            "tan_alpha": DIMENSIONLESS,
+            "u_surface_over_sqrt_gd": DIMENSIONLESS,
+            "u_mean_over_sqrt_gd": DIMENSIONLESS,
+        }
+    )
+    out["units"] = units
+    return out
+
+
+def shear_json(r, args: argparse.Namespace) -> dict[str, Any]:  # type: ignore[no-untyped-def]
+    """``shear --json``: the steady shear cell (SI), the inertial number spelled ``i``."""
+    out = {("i_wall" if k == "I_wall" else k): v for k, v in r.to_dict().items()}
+    given = ("v_wall",) if args.v_wall is not None else ("tau",)  # the other one is computed
+    echo_setup(out, args, ("gap", "p_wall", "n_eff", *given))
+    out["units"] = {
+        "gap": "m",
+        "gap_over_d": DIMENSIONLESS,
+        "p_wall": "Pa",
+        "p_wall_over_rho_g_d": DIMENSIONLESS,
+        "v_wall": "m/s",
+        "tau": "Pa",
+        "mu_wall": DIMENSIONLESS,
+        "n_eff": DIMENSIONLESS,
+        "material": MATERIAL_UNITS,
+        "law": _law_units(out["law"]),
+        "z_yield": "m",
+        "band_yield": "m",
+        "band_90": "m",
+        "band_yield_over_d": DIMENSIONLESS,
+        "band_90_over_d": DIMENSIONLESS,
+        "i_wall": DIMENSIONLESS,
+        "tolerance": DIMENSIONLESS,
+        "velocity_residual": DIMENSIONLESS,
+    }
+    return out
 
 
 def _write_columns(path: str | Path, cols: dict[str, np.ndarray]) -> None:
@@ -226,12 +296,12 @@ def run_incline(args: argparse.Namespace) -> int:
         r2 = solve_incline(args.alpha, args.h, law, material, pressure=other, **kw)
         _save(plot_incline([r, r2]), args.plot)
     if args.json:
-        out = r.to_dict()
+        out = incline_json(r, args)
         if args.csv:
             out["csv"] = str(args.csv)
         if args.plot:
             out["plot"] = str(args.plot)
-        print(json.dumps(json_safe(out), allow_nan=False))
+        emit_json(out, args.pretty)
     elif not args.quiet:
         vs = material.velocity_scale
         print(
@@ -311,25 +381,44 @@ def run_hstop(args: argparse.Namespace) -> int:
     beta = rule.beta() if np.any(flowing) else None
     message = _band_message(curves)
     if args.json:
+        # the slopes and ratios are the grids the curves were computed on: inputs, echoed
         out = {
             "status": "ok",
             "message": message,
-            "curves": curves.to_dict(),
+            "curves": {**curves.to_dict(), "alpha_deg": echo(curves.alpha_deg)},
             "flow_rule": {
-                "alpha_deg": rule.alpha_deg.tolist(),
-                "h_over_h_stop": ratios.tolist(),
+                "alpha_deg": echo(rule.alpha_deg),
+                "h_over_h_stop": echo(ratios),
                 "h": rule.h.tolist(),
                 "froude": rule.froude.tolist(),
-                "I": rule.i_flow.tolist(),
+                "i": rule.i_flow.tolist(),
                 "state": rule.state.tolist(),
                 "beta": beta,
                 "pressure": rule.pressure,
             },
-            "n_eff": args.n_eff,
+            "n_eff": echo(args.n_eff),
+            "units": {
+                "curves": {
+                    "alpha_deg": "deg",
+                    "h_start": "m",
+                    "h_stop": "m",
+                    "h_start_over_d": DIMENSIONLESS,
+                    "h_stop_over_d": DIMENSIONLESS,
+                },
+                "flow_rule": {
+                    "alpha_deg": "deg",
+                    "h_over_h_stop": DIMENSIONLESS,
+                    "h": "m",
+                    "froude": DIMENSIONLESS,
+                    "i": DIMENSIONLESS,
+                    "beta": DIMENSIONLESS,
+                },
+                "n_eff": DIMENSIONLESS,
+            },
         }
         if args.plot:
             out["plot"] = str(args.plot)
-        print(json.dumps(json_safe(out), allow_nan=False))
+        emit_json(out, args.pretty)
     elif not args.quiet:
         print(
             f"h_start/h_stop at {alphas.size} slopes in [{args.alpha_min:g}, "
@@ -399,12 +488,24 @@ def run_shear(args: argparse.Namespace) -> int:
             )
         _save(plot_shear(runs), args.plot)
     if args.json:
-        out = r.to_dict()
+        out = shear_json(r, args)
         if band is not None:
-            out["band_sweep"] = band.to_dict()
+            sweep = band.to_dict()
+            for k in ("p_wall_over_rho_g_d", "v_wall", "n_eff"):  # --band-sweep and the cell
+                sweep[k] = echo(sweep[k])
+            out["band_sweep"] = sweep
+            out["units"]["band_sweep"] = {
+                "p_wall_over_rho_g_d": DIMENSIONLESS,
+                "band_yield_over_d": DIMENSIONLESS,
+                "band_90_over_d": DIMENSIONLESS,
+                "mu_wall": DIMENSIONLESS,
+                "gap_over_d": DIMENSIONLESS,
+                "v_wall": "m/s",
+                "n_eff": DIMENSIONLESS,
+            }
         if args.plot:
             out["plot"] = str(args.plot)
-        print(json.dumps(json_safe(out), allow_nan=False))
+        emit_json(out, args.pretty)
     elif not args.quiet:
         print(
             f"plane shear, gap {args.gap:g} m ({args.gap / material.d:.4g} d), "

@@ -11,16 +11,29 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 from pathlib import Path
+from typing import Any
 
 from continuum.fronts.model import ILLUSTRATIVE, FrontRheology, params_from_grain
 from continuum.fronts.scenarios import ScenarioResult, erodible_front, rigid_front
 from continuum.fronts.scheme import SchemeOptions
 from continuum.laws.rheology import ExponentialLaw
 from core_grain.params import GrainParams
-from granflow.cli.options import add_thickness_options, json_safe, thickness_from_args
+from granflow.cli.options import add_thickness_options, thickness_from_args
+from granflow.cli.output import (
+    DIMENSIONLESS,
+    FRONT_LENGTH,
+    FRONT_MEASURE_STATUS,
+    FRONT_STATUS,
+    FRONT_TIME,
+    FRONT_VELOCITY,
+    add_json_options,
+    echo,
+    emit_json,
+    front_statuses,
+    json_safe,
+)
 from granflow.progress import TimeProgress
 
 _FRONT_EXAMPLES = """\
@@ -38,8 +51,43 @@ JSON status fields:
 """
 
 # integer codes of ScenarioResult.status and FrontMeasurement.status, named for the JSON
-STATUS_NAMES = {0: "completed"}
-MEASURE_STATUS_NAMES = {0: "complete", 1: "partial", 2: "no_speed"}
+STATUS_NAMES = FRONT_STATUS
+MEASURE_STATUS_NAMES = FRONT_MEASURE_STATUS
+
+# units of the summary (docs/fronts.md: lengths in d, times in sqrt(d/g))
+_L, _T, _V, _1 = FRONT_LENGTH, FRONT_TIME, FRONT_VELOCITY, DIMENSIONLESS
+UNITS: dict[str, str] = {
+    "alpha_deg": "deg",
+    "h_inf": _L,
+    "bed": _L,
+    "h_in": _L,
+    "length": _L,
+    "t_end": _T,
+    "dx": _L,
+    "erosion_speed": _V,
+    "front_position": _L,
+    "front_speed": _V,
+    "front_speed_stderr": _V,
+    "front_slope_tan": _1,
+    "front_slope_deg": "deg",
+    "front_slope_geometric_deg": "deg",
+    "interface_slope_tan": _1,
+    "interface_slope_deg": "deg",
+    "interface_slope_geometric_deg": "deg",
+    "slope_drift_deg": "deg",
+    "mass_error": _1,
+    "min_h": _L,
+    "mu_d": _1,
+    "mu_inf": _1,
+    "mu_s": _1,
+    "atan_mu_d_deg": "deg",
+    "atan_mu_inf_deg": "deg",
+    "mu_d_bed": _1,
+    "atan_mu_d_bed_deg": "deg",
+    "wave_speed": _V,
+    "shape_error": _1,
+}
+_ECHOED = ("alpha_deg", "h_inf", "bed", "h_in", "length", "t_end", "erosion_speed")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -118,7 +166,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     n.add_argument("--cfl", type=float, default=0.4, help="Courant number (0.4)")
     n.add_argument("--order", type=int, choices=(1, 2), default=2, help="spatial order (2)")
     o = p.add_argument_group("output")
-    o.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    add_json_options(o)
     o.add_argument("--csv", metavar="FILE", help="write t, x, h, u, b of every snapshot")
     o.add_argument("--plot", metavar="FILE", help="space-time, profiles, slopes (png/svg/pdf)")
     o.add_argument("--animate", metavar="FILE.gif", help="GIF animation of the profiles")
@@ -220,21 +268,23 @@ def run(args: argparse.Namespace) -> int:
     return _report(args, result)
 
 
-def named_status(summary: dict[str, object]) -> dict[str, object]:
+def named_status(summary: dict[str, Any]) -> dict[str, Any]:
     """``status`` and ``measure_status`` as words, the integers kept as ``*_code``."""
-    out = dict(summary)
-    for key, names, other in (
-        ("status", STATUS_NAMES, "failed"),
-        ("measure_status", MEASURE_STATUS_NAMES, "unknown"),
-    ):
-        code = int(out[key])  # type: ignore[call-overload]
-        out[key] = names.get(code, other)
-        out[f"{key}_code"] = code
+    return front_statuses(summary)
+
+
+def front_json(result: ScenarioResult) -> dict[str, Any]:
+    """``front --json``: the run's summary in the dialect (statuses as words, units)."""
+    out = named_status(json_safe(result.summary()))
+    for k in _ECHOED:
+        if k in out:
+            out[k] = echo(out[k])
+    out["units"] = {k: u for k, u in UNITS.items() if k in out}
     return out
 
 
 def _report(args: argparse.Namespace, result: ScenarioResult) -> int:
-    summary = named_status(json_safe(result.summary()))
+    summary = front_json(result)
     if args.csv:
         summary["csv"] = str(write_csv(result, args.csv))
     if args.plot or args.animate:
@@ -245,7 +295,7 @@ def _report(args: argparse.Namespace, result: ScenarioResult) -> int:
         if args.animate:
             summary["animation"] = str(animate_front(result.run, args.animate))
     if args.json:
-        print(json.dumps(summary, allow_nan=False))
+        emit_json(summary, args.pretty)
     elif not args.quiet:
         print(_text(summary))
     return 0 if result.status == 0 else 1

@@ -1,6 +1,6 @@
 """``granflow grain ...``: command-line access to the single-grain model.
 
-Sub-commands: ``transitions`` (mu_s, mu_d, mu_inf, I_d, dmu, I_inf as JSON),
+Sub-commands: ``transitions`` (mu_s, mu_d, mu_inf, i_d, dmu, i_inf as JSON),
 ``branches`` (the four branches of the seed's fig. 2 as CSV, with a plot) and
 ``simulate`` (one trajectory as CSV, with a plot).
 
@@ -12,14 +12,21 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import sys
 
 import numpy as np
 
 from core_grain.params import J_SEED, GrainParams
-from granflow.cli.options import json_safe
+from granflow.cli.output import (
+    DIMENSIONLESS,
+    GRAIN_LENGTH,
+    GRAIN_TIME,
+    GRAIN_VELOCITY,
+    add_json_options,
+    echo,
+    emit_json,
+)
 from granflow.progress import StepProgress, TimeProgress, busy
 
 _FMT = argparse.RawDescriptionHelpFormatter
@@ -59,18 +66,58 @@ def _params(args, mu: float = 0.3) -> GrainParams:
     return GrainParams(mu=mu, e=args.e, f=args.f, j=args.j, lam=args.lam)
 
 
+PARAMS_UNITS: dict[str, str] = {"e": "1", "f": "1", "j": "1", "lam": GRAIN_LENGTH}
+"""Units of the grain's parameters (j is I / (m d^2), lam the line spacing)."""
+
+
+def grain_params(args, *names: str) -> dict[str, float]:
+    """The ``params`` block of a grain command: the grain's parameters, echoed."""
+    return echo({k: getattr(args, k) for k in (names or ("e", "f", "j", "lam"))})
+
+
+# the keys of core_grain's Transitions spelled in the JSON dialect (the inertial number is i)
+_TRANSITION_KEYS = {"I_d": "i_d", "I_inf": "i_inf", "I_d_err": "i_d_err", "I_inf_err": "i_inf_err"}
+_TRANSITION_UNITS = {
+    "mu_s": DIMENSIONLESS,
+    "mu_d": DIMENSIONLESS,
+    "mu_inf": DIMENSIONLESS,
+    "i_d": GRAIN_VELOCITY,
+    "dmu": DIMENSIONLESS,
+    "i_inf": GRAIN_VELOCITY,
+    "i_inf_err": GRAIN_VELOCITY,
+    "i_d_err": GRAIN_VELOCITY,
+    "dmu_err": DIMENSIONLESS,
+    "fit_range": DIMENSIONLESS,
+    "fit_rms": GRAIN_VELOCITY,
+    "tol_mu": DIMENSIONLESS,
+    "params": PARAMS_UNITS,
+}
+
+
+def transitions_json(t, args) -> dict:  # type: ignore[no-untyped-def]
+    """``grain transitions --json``: the transition points, the grain in ``params``."""
+    out = {
+        _TRANSITION_KEYS.get(k, k): v
+        for k, v in t.as_dict().items()
+        if k not in ("e", "f", "j", "lam")  # echoed in params
+    }
+    out["tol_mu"] = echo(out["tol_mu"])
+    out["params"] = grain_params(args)
+    out["units"] = _TRANSITION_UNITS
+    return out
+
+
 def _cmd_transitions(args) -> int:
     from core_grain.transition_points import transitions
 
     p = _params(args)
     with busy("transitions", args.quiet):  # no progress hook: elapsed time
         t = transitions(p, tol_mu=args.tol)
-    out = t.as_dict()
-    out["params"] = {"e": args.e, "f": args.f, "j": args.j, "lam": args.lam}
+    out = transitions_json(t, args)
     if args.json:
-        print(json.dumps(json_safe(out), indent=2, default=float))
+        emit_json(out, args.pretty)
     elif not args.quiet:
-        for k in ("mu_s", "mu_d", "mu_inf", "I_d", "dmu", "I_inf"):
+        for k in ("mu_s", "mu_d", "mu_inf", "i_d", "dmu", "i_inf"):
             print(f"{k:7s} {out[k]:.6g}")
         print(f"status  {t.status}: {t.message}")
     return 0 if t.status in ("converged", "no-liquid") else 1
@@ -113,15 +160,20 @@ def _cmd_branches(args) -> int:
         # the x axis spans the requested mu range, not only where branches exist
         save_figure(plot_fig2(rows, tr, p, mu_max=float(np.max(mus))), args.plot)
     counts = {b: sum(o.branch == b for o in rows) for b in (1, 2, 3, 4)}
+    message = f"{len(rows)} branch points over {mus.size} values of mu (per branch: " + (
+        ", ".join(str(n) for n in counts.values()) + ")"
+    )
     if args.json:
         out = {
-            "params": {"e": args.e, "f": args.f, "j": args.j, "lam": args.lam},
+            "status": "ok",
+            "message": message,
+            "params": grain_params(args),
             "n_mu": int(mus.size),
-            "counts": {str(b): n for b, n in counts.items()},
+            "counts": {f"branch_{b}": n for b, n in counts.items()},
             "points": [
                 {
                     "branch": o.branch,
-                    "mu": o.mu,
+                    "mu": echo(o.mu),  # the --mu grid
                     "v": o.v,
                     "phi": o.phi,
                     "stable": bool(o.stable),
@@ -131,8 +183,12 @@ def _cmd_branches(args) -> int:
             ],
             "csv": args.csv,
             "plot": args.plot,
+            "units": {
+                "params": PARAMS_UNITS,
+                "points": {"mu": DIMENSIONLESS, "v": GRAIN_VELOCITY, "phi": DIMENSIONLESS},
+            },
         }
-        print(json.dumps(json_safe(out), default=float))
+        emit_json(out, args.pretty)
     elif not args.quiet:
         where = f" to {args.csv}" if args.csv else ""
         print(f"wrote {len(rows)} branch points{where} (per branch: {counts})", file=sys.stderr)
@@ -184,14 +240,21 @@ def _cmd_simulate(args) -> int:
     summary = {
         "status": tr.status,
         "message": tr.message,
+        "params": grain_params(args, "mu", "e", "f", "j", "lam"),
+        "t_end": echo(args.t_end),
         "events": len(tr.events),
         "counts": tr.counts,
         "x_final": tr.final[0],
         "rtol": tr.rtol,
         "csv": args.csv,
+        "units": {
+            "params": {"mu": DIMENSIONLESS, **PARAMS_UNITS},
+            "t_end": GRAIN_TIME,
+            "x_final": GRAIN_LENGTH,
+        },
     }
     if args.json:
-        print(json.dumps(json_safe(summary), indent=2, default=float))
+        emit_json(summary, args.pretty)
     elif not args.quiet:
         where = f"; wrote {args.csv}" if args.csv else ""
         print(f"{tr.status}: {tr.message}; {len(tr.events)} events{where}", file=sys.stderr)
@@ -234,7 +297,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     t = gsub.add_parser(
         "transitions",
-        help="mu_s, mu_d, mu_inf, I_d, dmu, I_inf",
+        help="mu_s, mu_d, mu_inf, i_d, dmu, i_inf",
         description="The transition points of the seed's fig. 3 at one (e, f).",
         epilog="Examples:\n  granflow grain transitions --e 0 --f 0 --json\n"
         "  granflow grain transitions --e 0.5 --f 0.4 --lam 1.2\n",
@@ -286,7 +349,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _add_out(p: argparse.ArgumentParser, csv: str | None = None, plot: str | None = None) -> None:
     g = p.add_argument_group("output")
-    g.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    add_json_options(g)
     if csv:
         g.add_argument("--csv", metavar="FILE", help=csv)
     if plot:

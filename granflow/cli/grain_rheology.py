@@ -1,6 +1,6 @@
 """``granflow grain rheology|friction|gas|spacing``: the grain-derived rheology (issue 3).
 
-* ``rheology``: eq. (6) fitted to the steady curve (mu_d, dmu, I_d, fit quality);
+* ``rheology``: eq. (6) fitted to the steady curve (mu_d, dmu, i_d, fit quality);
 * ``friction``: the seed's fig. 4a (steady curve and transients, collapse range);
 * ``gas``: the seed's fig. 4b (ensemble-averaged acceleration, mu_g);
 * ``spacing``: the seed's fig. 6a analogue (mu_d against mu_s over line spacings).
@@ -13,18 +13,51 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import sys
+from typing import Any
 
 from core_grain.params import J_SEED
-from granflow.cli.grain import parse_range
-from granflow.cli.options import json_safe
+from granflow.cli.grain import PARAMS_UNITS, grain_params, parse_range
+from granflow.cli.output import (
+    DIMENSIONLESS,
+    FIT_STATUS,
+    GRAIN_ACCELERATION,
+    GRAIN_LENGTH,
+    GRAIN_TIME,
+    GRAIN_VELOCITY,
+    add_json_options,
+    coded_status,
+    echo,
+    emit_json,
+)
 from granflow.progress import busy, progress_bar
 
+_V, _1 = GRAIN_VELOCITY, DIMENSIONLESS
+_LAW_UNITS = {"mu_d": _1, "dmu": _1, "i_d": _V}  # eq. (6) with I = v
 
-def _print_json(obj) -> None:
-    print(json.dumps(json_safe(obj), indent=2, default=float))
+
+def rheology_json(rep, args) -> dict[str, Any]:  # type: ignore[no-untyped-def]
+    """``grain rheology --json``: the fit of eq. (6), its status as a word."""
+    d = rep.to_dict()
+    d.pop("grain")  # the grain's parameters: echoed in params
+    out = coded_status(d, FIT_STATUS)
+    out["fit_fraction"] = echo(out["fit_fraction"])
+    out["params"] = grain_params(args)
+    out["units"] = {
+        **_LAW_UNITS,
+        "uncertainties": _LAW_UNITS,
+        "rms": _1,
+        "max_abs_residual": _1,
+        "v_range": _V,
+        "fit_fraction": _1,
+        "mu_d_bisection": _1,
+        "mu_inf": _1,
+        "i_inf": _V,
+        "mu_max_law": _1,
+        "params": PARAMS_UNITS,
+    }
+    return out
 
 
 def _add_grain(p: argparse.ArgumentParser) -> None:
@@ -37,7 +70,7 @@ def _add_grain(p: argparse.ArgumentParser) -> None:
 
 
 def _add_out(p: argparse.ArgumentParser, csv_help: str | None) -> None:
-    p.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    add_json_options(p)
     if csv_help:
         p.add_argument("--csv", metavar="FILE", help=csv_help)
         p.add_argument("--plot", metavar="FILE", help="figure file (.png, .svg, .pdf)")
@@ -67,19 +100,19 @@ def _cmd_rheology(args) -> int:
         law, rep = exponential_law_from_grain(
             args.e, args.f, args.j, args.lam, n_mu=args.n_mu, fit_fraction=args.fit_fraction
         )
-    out = rep.to_dict()
+    out = rheology_json(rep, args)
     if args.json:
-        _print_json(out)
+        emit_json(out, args.pretty)
     elif not args.quiet:
         u = out["uncertainties"]
         print(f"mu_d  {law.mu_d:.6f} +- {u['mu_d']:.2g}  (bisection {rep.mu_d_bisection:.6f})")
         print(f"dmu   {law.dmu:.6f} +- {u['dmu']:.2g}")
-        print(f"I_d   {law.i_d:.6f} +- {u['i_d']:.2g}")
+        print(f"i_d   {law.i_d:.6f} +- {u['i_d']:.2g}")
         print(
             f"rms   {out['rms']:.2g} over {out['n_points']} steady states, v in "
             f"[{out['v_range'][0]:.3g}, {out['v_range'][1]:.3g}]"
         )
-        print(f"status {rep.status}: {rep.message}")
+        print(f"status {out['status']}: {rep.message}")
     return 0 if rep.status == 0 else 1
 
 
@@ -123,23 +156,30 @@ def _cmd_friction(args) -> int:
         law, _rep = exponential_law_from_grain(args.e, args.f, args.j, args.lam, curve=curve)
         save_friction(curve, runs, args.plot, coll, law)
     out = {
-        "e": args.e,
-        "f": args.f,
-        "j": args.j,
-        "lam": args.lam,
+        "status": coll.status,  # the command's verdict: do the transients collapse?
+        "message": coll.message,
+        "params": grain_params(args),
         "steady": {
             "mu_d": curve.mu_d,
             "mu_inf": curve.mu_inf,
             "i_inf": curve.i_inf,
             "v_range": list(curve.v_range),
             "points": len(curve.v),
+            "status": curve.status,
             "message": curve.message,
         },
         "transients": [
-            {"mu": r.mu, "push": r.push, "points": len(r.t), "status": r.status} for r in runs
+            {
+                "mu": echo(r.mu),
+                "push": echo(r.push),
+                "points": len(r.t),
+                "status": r.status,
+                "message": r.message,
+            }
+            for r in runs
         ],
         "collapse": {
-            "tol": coll.tol,
+            "tol": echo(coll.tol),
             "quantile": coll.quantile,
             "v_lo": coll.v_lo,
             "v_hi": coll.v_hi,
@@ -147,12 +187,76 @@ def _cmd_friction(args) -> int:
             "status": coll.status,
             "message": coll.message,
         },
+        "t_end": echo(args.t_end),
+        "dt": echo(args.dt),
+        "units": {
+            "params": PARAMS_UNITS,
+            "steady": {"mu_d": _1, "mu_inf": _1, "i_inf": _V, "v_range": _V},
+            "transients": {"mu": _1, "push": _V},
+            "collapse": {"tol": _1, "v_lo": _V, "v_hi": _V, "max_deviation": _1},
+            "t_end": GRAIN_TIME,
+            "dt": GRAIN_TIME,
+        },
     }
     if args.json:
-        _print_json(out)
+        emit_json(out, args.pretty)
     elif not args.quiet:
         print(coll.message, file=sys.stderr)
     return 0 if coll.status == "converged" else 1
+
+
+def gas_json(sw, args) -> dict[str, Any]:  # type: ignore[no-untyped-def]
+    """``grain gas --json``: mu_g and the ensemble averages, the grain in ``params``."""
+    out = {k: v for k, v in sw.as_dict().items() if k not in ("e", "f", "j", "lam")}
+    for k in ("ensemble", "seed", "n_collisions", "v0", "v_exit", "v_max"):
+        out[k] = echo(out[k])
+    for q in out["points"]:
+        q["mu"] = echo(q["mu"])  # the --mu grid
+    out["params"] = grain_params(args)
+    out["units"] = {
+        "v0": _V,
+        "v_exit": _V,
+        "v_max": _V,
+        "mu_g": _1,
+        "mu_g_err": _1,
+        "slope": _1,
+        "slope_err": _1,
+        "mu_g_free": _1,
+        "mu_g_free_err": _1,
+        "points": {
+            "mu": _1,
+            "mean": GRAIN_ACCELERATION,
+            "sem": GRAIN_ACCELERATION,
+            "gas_fraction": _1,
+            "v_end_median": _V,
+        },
+        "params": PARAMS_UNITS,
+    }
+    return out
+
+
+def spacing_json(sw, args) -> dict[str, Any]:  # type: ignore[no-untyped-def]
+    """``grain spacing --json``: mu_d / mu_s over the spacings, each point with its message."""
+    out = {k: v for k, v in sw.as_dict().items() if k not in ("e", "f", "j")}
+    out["points"] = [
+        {
+            "lam": echo(q.lam),  # the --lams grid
+            "mu_s": q.mu_s,
+            "mu_d": q.mu_d,
+            "ratio": q.ratio,
+            "status": q.status,
+            "message": q.message,
+        }
+        for q in sw.points
+    ]
+    out["params"] = grain_params(args, "e", "f", "j")
+    units = {k: _1 for k in ("kappa", "kappa_std", "kappa_min", "kappa_max", "spread")}
+    out["units"] = {
+        **units,
+        "points": {"lam": GRAIN_LENGTH, "mu_s": _1, "mu_d": _1, "ratio": _1},
+        "params": {k: PARAMS_UNITS[k] for k in ("e", "f", "j")},
+    }
+    return out
 
 
 def _cmd_gas(args) -> int:
@@ -210,7 +314,7 @@ def _cmd_gas(args) -> int:
 
         save_gas(sw, args.plot)
     if args.json:
-        _print_json(sw.as_dict())
+        emit_json(gas_json(sw, args), args.pretty)
     elif not args.quiet:
         print(
             f"mu_g = {sw.mu_g:.4f} +- {sw.mu_g_err:.4f} (slope-1 fit); free slope "
@@ -247,7 +351,7 @@ def _cmd_spacing(args) -> int:
 
         save_spacing([sw], args.plot)
     if args.json:
-        _print_json(sw.as_dict())
+        emit_json(spacing_json(sw, args), args.pretty)
     elif not args.quiet:
         print(sw.message, file=sys.stderr)
     return 0 if sw.status == "converged" else 1
@@ -263,7 +367,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     r = gsub.add_parser(
         "rheology",
-        help="eq. (6) fitted to the steady curve: mu_d, dmu, I_d",
+        help="eq. (6) fitted to the steady curve: mu_d, dmu, i_d",
         description="Fit mu_I(I) = mu_d + dmu exp(-I_d/I) to the grain's steady curve (I = v).",
         epilog="Example:\n  granflow grain rheology --e 0 --f 0 --json\n",
         formatter_class=fmt,

@@ -18,8 +18,6 @@ Inconsistent combinations raise :class:`granflow.cli.UsageError` (exit status 2)
 from __future__ import annotations
 
 import argparse
-import math
-from typing import Any
 
 from continuum.laws.rheology import ExponentialLaw, FrictionLaw, JopLaw
 from continuum.laws.thickness import (
@@ -31,6 +29,7 @@ from continuum.laws.thickness import (
 )
 from continuum.material import EXPONENTIAL_ILLUSTRATIVE, JOP_GLASS_BEADS, Material
 from granflow.cli import UsageError
+from granflow.cli.output import add_json_options
 
 LAW_CHOICES = ("jop", "exponential", "grain")
 _LAW_PARAMS = {
@@ -227,21 +226,10 @@ def add_shear_cell_options(parser: argparse.ArgumentParser) -> None:
 
 
 def add_output_options(parser: argparse.ArgumentParser, *, csv: bool = True) -> None:
-    """--json, --csv FILE, --plot FILE, --quiet."""
+    """--json, --pretty, --csv FILE, --plot FILE, --quiet."""
     g = parser.add_argument_group("output")
-    g.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    add_json_options(g)
     if csv:
         g.add_argument("--csv", metavar="FILE", help="write the profile columns (SI and z/d, ...)")
     g.add_argument("--plot", metavar="FILE", help="save a plot (png, svg or pdf)")
     g.add_argument("--quiet", action="store_true", help="no text output")
-
-
-def json_safe(obj: Any) -> Any:
-    """Replace non-finite floats by None, recursively (JSON has no inf/NaN)."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [json_safe(v) for v in obj]
-    return obj

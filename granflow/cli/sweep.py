@@ -17,13 +17,12 @@ input (unknown keys, a sweep directory holding another sweep, ...).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from granflow.cli import UsageError
-from granflow.cli.options import json_safe
+from granflow.cli.output import add_json_options, emit_json
 
 if TYPE_CHECKING:
     from granflow.sweep.grid import SweepSpec
@@ -65,7 +64,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--out", metavar="PATH", help="sweep directory (default: ./NAME.sweep for NAME.toml)"
     )
-    p.add_argument("--json", action="store_true", help="print one JSON summary object to stdout")
+    add_json_options(p, help="print one JSON summary object to stdout (one line)")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no text output")
     p.add_argument(
         "--list", action="store_true", help="list the computations and their parameters, then exit"
@@ -78,26 +77,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _list(as_json: bool, quiet: bool = False) -> int:
+def _list(as_json: bool, quiet: bool = False, pretty: bool = False) -> int:
     from granflow.sweep.tasks import REGISTRY
 
     if as_json:
-        obj = {
-            name: {
+        # lists of named entries: a computation's name ("grain.liquid_state") is no key
+        rows = [
+            {
+                "name": name,
                 "summary": c.summary,
-                "params": {
-                    p.name: {
+                "parameters": [
+                    {
+                        "name": p.name,
                         "kind": p.kind,
+                        "required": p.required,
                         "default": p.default,
                         "doc": p.doc,
                         "choices": p.choices,
                     }
                     for p in c.params
-                },
+                ],
             }
             for name, c in REGISTRY.items()
-        }
-        print(json.dumps(json_safe(obj)))
+        ]
+        message = f"{len(rows)} computations"
+        emit_json({"status": "ok", "message": message, "computations": rows}, pretty)
         return 0
     if quiet:
         return 0
@@ -112,7 +116,9 @@ def _list(as_json: bool, quiet: bool = False) -> int:
     return 0
 
 
-def _status(spec: SweepSpec, out: Path, as_json: bool, quiet: bool = False) -> int:
+def _status(
+    spec: SweepSpec, out: Path, as_json: bool, quiet: bool = False, pretty: bool = False
+) -> int:
     """Counts by status from the records alone; nothing is computed or written."""
     from granflow.sweep.store import open_sweep
 
@@ -126,7 +132,11 @@ def _status(spec: SweepSpec, out: Path, as_json: bool, quiet: bool = False) -> i
     values = [str(v) for v in ds.status.values.ravel()]
     counts = {k: values.count(k) for k in ("ok", "failed", "error", "crashed", "pending")}
     if as_json:
-        print(json.dumps({"out": str(out), "points": spec.size, **counts}))
+        done = spec.size - counts["pending"]
+        status = "complete" if counts["pending"] == 0 else "incomplete"  # as the run's summary
+        message = f"{done}/{spec.size} points done ({counts['failed']} failed)"
+        obj = {"status": status, "message": message, "out": str(out), "points": spec.size}
+        emit_json({**obj, **counts}, pretty)
     elif not quiet:
         print(f"{out}: {spec.size} points; " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     return 0 if counts["pending"] == 0 else 1
@@ -137,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
     from granflow.sweep.runner import run_sweep
 
     if args.list:
-        return _list(args.json, args.quiet)
+        return _list(args.json, args.quiet, args.pretty)
     if args.file is None:
         msg = "sweep needs FILE.toml (or --list)"
         raise UsageError(msg)
@@ -151,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
     spec = load_sweep(path)
     out = Path(args.out) if args.out else Path(path.stem + ".sweep")  # in the working dir
     if args.status:
-        return _status(spec, out, args.json, args.quiet)
+        return _status(spec, out, args.json, args.quiet, args.pretty)
     summary = run_sweep(
         spec,
         out,
@@ -162,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
         quiet=args.quiet,
     )
     if args.json:
-        print(json.dumps(json_safe(summary.as_dict())))
+        emit_json({**summary.as_dict(), "units": {"elapsed_s": "s"}}, args.pretty)
     elif not args.quiet:
         print(f"{spec.computation}: {summary.message}")
         print(

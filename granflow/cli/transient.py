@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import sys
 from pathlib import Path
@@ -44,11 +43,11 @@ from granflow.cli.options import (
     add_output_options,
     add_shear_cell_options,
     add_thickness_options,
-    json_safe,
     law_from_args,
     material_from_args,
     thickness_from_args,
 )
+from granflow.cli.output import DIMENSIONLESS, echo, emit_json
 from granflow.progress import TimeProgress
 
 _COLUMNS = ("t", "alpha_deg", "state", "z", "z_over_d", "u", "u_over_sqrt_gd")
@@ -203,16 +202,46 @@ def _summary(result: TransientResult, material: Material) -> dict[str, Any]:
         "events": [{"kind": e.kind, "t": e.t, "alpha_deg": e.alpha_deg} for e in result.events],
         "thresholds": result.thresholds,
         "options": {
-            "i_reg": result.options.i_reg,
+            "i_reg": echo(result.options.i_reg),  # --i-reg
             "newton_rtol": result.options.newton_rtol,
             "steady_rtol": result.options.steady_rtol,
         },
     }
 
 
+# SI units of the summary (the echoed geometry is added by each command)
+_UNITS: dict[str, Any] = {
+    "wall_time": "s",
+    "t_final": "s",
+    "u_top_cell": "m/s",
+    "u_mean": "m/s",
+    "u_top_cell_over_sqrt_gd": DIMENSIONLESS,
+    "basal_stress": "Pa",
+    "steady_residual": DIMENSIONLESS,
+    "momentum_imbalance_max": "Pa",
+    "momentum_imbalance_rel": DIMENSIONLESS,
+    "events": {"t": "s", "alpha_deg": "deg"},
+    "options": dict.fromkeys(("i_reg", "newton_rtol", "steady_rtol"), DIMENSIONLESS),
+}
+
+
 def _report(result: TransientResult, summary: dict[str, Any], args: argparse.Namespace) -> int:
     if args.json:
-        print(json.dumps(json_safe(summary)))
+        units = {**_UNITS, "thresholds": dict.fromkeys(summary["thresholds"], DIMENSIONLESS)}
+        units.update(
+            (k, u)
+            for k, u in (
+                ("alpha_deg", "deg"),
+                ("h", "m"),
+                ("gap", "m"),
+                ("p_wall", "Pa"),
+                ("v_wall", "m/s"),
+                ("tau", "Pa"),
+                ("l2_error_vs_closed_form", DIMENSIONLESS),
+            )
+            if k in summary
+        )
+        emit_json({**summary, "units": units}, args.pretty)
     elif not args.quiet:
         print(f"status: {result.status} ({result.message})")
         print(f"steps: {result.n_steps}, Newton iterations: {result.n_newton} "
@@ -280,7 +309,8 @@ def run_incline_transient(args: argparse.Namespace) -> int:
         bar.close()
         stream.close()
     summary = _summary(result, material)
-    summary.update({"alpha_deg": args.alpha, "h": args.h, "pressure": args.pressure})
+    summary.update(echo({"alpha_deg": args.alpha, "h": args.h}))
+    summary["pressure"] = args.pressure
     reference = None
     if result.status == "steady" and result.thresholds:
         law_h = law_at_thickness(law, bind_thickness(thickness, law), args.h) or law
@@ -319,7 +349,10 @@ def run_shear_transient(args: argparse.Namespace) -> int:
         bar.close()
         stream.close()
     summary = _summary(result, material)
-    summary.update({"gap": args.gap, "p_wall": args.p_wall, "gravity": args.gravity})
+    # the drive: --v-wall or --tau (the other is null)
+    drive = {"v_wall": args.v_wall, "tau": args.tau}
+    summary.update(echo({"gap": args.gap, "p_wall": args.p_wall, **drive}))
+    summary["gravity"] = args.gravity
     if args.plot:
         from granflow.plotting.transient import save_figure, transient_figure
 

@@ -138,7 +138,7 @@ def test_cli_transitions_json():
         check=True,
     )
     d = json.loads(out.stdout)
-    for k in ("mu_s", "mu_d", "mu_inf", "I_d", "dmu", "I_inf", "params"):
+    for k in ("mu_s", "mu_d", "mu_inf", "i_d", "dmu", "i_inf", "params"):  # docs/cli.md
         assert k in d
     assert d["mu_d"] == pytest.approx(mu_d_closed_form(1.0), abs=2e-4)
 

@@ -67,7 +67,7 @@ def write(result, outdir, fmt="png"):
 
 
 def report(result):
-    return {"solvers": [{"name": "toy", "status": "converged"}],
+    return {"solvers": [{"name": "toy", "status": "converged", "message": "done"}],
             "results": {"y_max": max(result["y"])}}
 '''
 
@@ -246,13 +246,13 @@ def test_run_writes_data_figures_and_record(cases_dir, tmp_path, capsys):
     assert (out / "toy.csv").read_text().splitlines()[0] == "x,y"
     rec = json.loads((out / "run.json").read_text())
     assert rec["parameters"] == {"a": 3.0, "n": 5, "mode": "ok", "xs": [0.5], "plot": True}
-    assert rec["units"]["xs"] == "d"
+    assert rec["units"]["parameters"]["xs"] == "d"  # units mirror the record (docs/cli.md)
     assert rec["status"] == "ok"
     assert rec["check"] == "passed"
     assert rec["fast"] is False
     assert rec["granflow_version"] not in ("", None)
     assert rec["wall_time_s"] >= rec["compute_time_s"] >= 0.0
-    assert rec["solvers"] == [{"name": "toy", "status": "converged"}]
+    assert rec["solvers"] == [{"name": "toy", "status": "converged", "message": "done"}]
     assert rec["results"]["y_max"] == 3.0
     assert set(rec["files"]) == {"toy.csv", "toy.png"}
     assert "git" in rec  # None outside a git work tree

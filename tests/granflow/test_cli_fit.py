@@ -33,7 +33,9 @@ def test_fit_json_and_plot(good_csv, tmp_path, capsys, law):
     if law == "exponential":
         # generated with mu_d = 0.38, dmu = 0.26, I_d = 0.1 and sigma = 0.005
         for name, true in (("mu_d", 0.38), ("dmu", 0.26), ("i_d", 0.1)):
-            assert abs(out["params"][name] - true) < 3 * out["uncertainties"][name]
+            assert abs(out["fitted"][name] - true) < 3 * out["uncertainties"][name]
+    assert out["status"] == "converged"  # a word, the integer kept as status_code
+    assert out["status_code"] == 0
 
 
 def test_text_output(good_csv, capsys):

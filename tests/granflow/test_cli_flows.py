@@ -60,13 +60,13 @@ def test_incline_json_matches_api(capsys):
     law = ExponentialLaw(0.38, 0.26, 0.3)
     fp = ForterrePouliquen(20.9, 32.76, 1e-3, curve="stop", kappa=0.9)
     r = solve_incline(25.0, 0.005, law, Material(), thickness=fp)
-    for key in ("state", "u_surface", "u_mean", "flux", "froude", "I"):
+    for key in ("state", "u_surface", "u_mean", "flux", "froude", "i"):
         assert key in out
     assert out["state"] == r.state == "flowing"
     assert out["state_from_rest"] == "static"  # 10 d lies between h_stop and h_start here
     assert out["bistable"] is True
     assert out["u_surface"] == pytest.approx(r.u_surface, rel=1e-14)
-    assert out["I"] == pytest.approx(r.i_flow, rel=1e-14)
+    assert out["i"] == pytest.approx(r.i_flow, rel=1e-14)
     assert out["mu_d_h"] == pytest.approx(float(fp.mu_d(0.005)), rel=1e-14)
 
 
@@ -137,7 +137,9 @@ def test_hstop_json_csv_plot(tmp_path, capsys):
     assert len(c["alpha_deg"]) == 100
     fp = ForterrePouliquen(20.9, 32.76, 1e-3, kappa=0.9)
     hs = np.array([np.inf if x is None else x for x in c["h_stop"]])
-    np.testing.assert_allclose(hs, fp.h_stop(c["alpha_deg"]), rtol=1e-14)
+    alphas = np.linspace(15, 40, 100)  # the slopes computed; the JSON echoes them rounded
+    np.testing.assert_allclose(c["alpha_deg"], alphas, rtol=1e-14)
+    np.testing.assert_allclose(hs, fp.h_stop(alphas), rtol=1e-14)
     rule = out["flow_rule"]
     assert rule["beta"] > 0
     assert all(s == "flowing" for row in rule["state"] for s in row)
