@@ -83,7 +83,7 @@ def test_incline_with_the_grain_law(capsys, law00):
     assert out["state"] == "flowing"
     # uniform I on a steady incline: I = law.inverse(tan alpha)
     i_expected = float(law00[0].inverse(math.tan(math.radians(alpha))))
-    assert out["I"] == pytest.approx(i_expected, rel=1e-6)
+    assert out["i"] == pytest.approx(i_expected, rel=1e-6)  # the inertial number: docs/cli.md
 
 
 def test_grain_rheology_cli_json(capsys):
@@ -91,6 +91,8 @@ def test_grain_rheology_cli_json(capsys):
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     assert out["success"]
+    assert out["status"] == "converged"  # the fit's status as a word, the code kept
+    assert out["status_code"] == 0
     assert out["mu_d"] == pytest.approx(0.18, abs=2e-3)
     assert set(out["uncertainties"]) == {"mu_d", "dmu", "i_d"}
 
