@@ -147,7 +147,14 @@ class Trajectory:
         return np.array([MODE_CODES[self.segments[k].kind] for k in idx])
 
 
+# ---------------------------------------------------------------- the run and its state
+
+State = tuple[float, float, float, float, float, float]  # t, x, y, vx, vy, omega
+Contact = tuple[int, str, float]  # line grain, mode (roll | slide), slip sign sigma
+
+
 def _touching(x: float, y: float, lam: float, tol: float = 1e-9) -> list[int]:
+    """Line grains whose unit circle the centre (x, y) lies on, to within ``tol``."""
     n = nearest_grain(x, lam)
     return [m for m in (n - 1, n, n + 1) if abs(math.hypot(x - m * lam, y) - 1.0) < tol]
 
@@ -172,11 +179,16 @@ class _Run:
         self.segments: list[Segment] = []
         self.events: list[Event] = []
         self.counts = {"collisions": 0, "flights": 0, "contact_phases": 0, "zeno_cuts": 0}
+        self.final: State = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     def event(self, t, kind, grain, x, y, vx, vy, om) -> bool:
+        """Record an event; True if the stop condition asks to end the run after it."""
         ev = Event(t, kind, grain, x, y, vx, vy, om)
         self.events.append(ev)
         return self.stop is not None and bool(self.stop(ev))
+
+
+# ---------------------------------------------------------------- the driver
 
 
 def simulate(
@@ -197,6 +209,12 @@ def simulate(
     exact_phases: bool = True,
 ) -> Trajectory:
     """Integrate the grain from a free or touching initial state until ``t_end``.
+
+    The method: check the initial state (:func:`_check_inputs`); then, from each
+    instant, resolve the collisions (:func:`_impact`) and fly to the next impact
+    (:func:`_flight`) or integrate a contact phase to its event (:func:`_contact_phase`),
+    until a stopping rule ends the run (:func:`_loop`); return the
+    :class:`Trajectory` (:func:`_result`).
 
     Parameters
     ----------
@@ -227,10 +245,41 @@ def simulate(
     -------
     Trajectory
     """
-    p = params
-    lam = p.lam
-    if x0 is None:
-        x0, y0 = 0.5 * lam, math.cos(p.theta_h)
+    if x0 is None:  # at rest in the hollow between grains 0 and 1
+        x0, y0 = 0.5 * params.lam, math.cos(params.theta_h)
+    _check_inputs(
+        params, x0, y0, vx0, vy0, omega0, t_end, rtol, zeno_velocity, rest_speed, collision_rule
+    )
+    run = _Run(
+        params,
+        rtol,
+        zeno_velocity,
+        rest_speed,
+        collision_rule,
+        max_events,
+        stop,
+        bool(exact_phases),
+    )
+    start = (0.0, float(x0), float(y0), float(vx0), float(vy0), float(omega0))
+    status = _loop(run, start, float(t_end))
+    return _result(run, status, float(t_end))
+
+
+def _check_inputs(
+    p: GrainParams,
+    x0,
+    y0,
+    vx0,
+    vy0,
+    omega0,
+    t_end,
+    rtol,
+    zeno_velocity,
+    rest_speed,
+    collision_rule: str,
+) -> None:
+    """Raise ValueError unless every input is finite and in range and the grain starts
+    outside the line grains: centre distance |(x0, y0) - (n lam, 0)| >= 1, y0 > 0."""
     vals = {
         "x0": x0,
         "y0": y0,
@@ -259,126 +308,227 @@ def simulate(
     if collision_rule not in COLLISION_RULES:
         msg = f"collision_rule={collision_rule!r} is unknown: it must be one of {COLLISION_RULES}"
         raise ValueError(msg)
+    lam = p.lam
     n0 = nearest_grain(x0, lam)
     dmin = min(math.hypot(x0 - m * lam, y0) for m in (n0 - 1, n0, n0 + 1))
     if dmin < 1.0 - 1e-9 or y0 <= 0.0:
         msg = f"initial position ({x0}, {y0}) overlaps a line grain: centre distance must be >= 1"
         raise ValueError(msg)
-    run = _Run(
-        p, rtol, zeno_velocity, rest_speed, collision_rule, max_events, stop, bool(exact_phases)
-    )
-    status = _loop(
-        run, 0.0, float(x0), float(y0), float(vx0), float(vy0), float(omega0), float(t_end)
-    )
+
+
+def _loop(run: _Run, state: State, t_end: float) -> str:
+    """The event loop of the hybrid system; sets ``run.final`` and returns the status.
+
+    Each pass is one step: a contact phase to its event, or, at a free instant, the
+    collisions followed by a flight to the next impact (a take-off flies at once).
+    The stopping rules: t_end reached in a flight or a phase ("completed"), a grain at
+    rest in a hollow with mu <= mu_s ("trapped"), the stop condition ("stopped"), the
+    cap on the number of events ("max_events"); the Zeno rule turns chattering into a
+    contact phase (:func:`_zeno_contact`).
+    """
+    contact: Contact | None = None  # the contact phase that starts at this instant
+    leaving: int | None = None  # after a take-off (N = 0): the grain the parabola osculates
+    status: str | None = None
+    while status is None:
+        if _out_of_events(run):
+            status = "max_events"
+        elif contact is not None:
+            status, state, contact, leaving = _contact_phase(run, state, contact, t_end)
+        elif leaving is not None:
+            status, state = _flight(run, state, t_end, leaving)
+            leaving = None
+        else:
+            status, state, contact = _impact(run, state, t_end)
+            if status is None and contact is None:
+                status, state = _flight(run, state, t_end, None)
+    run.final = state
+    return status
+
+
+def _result(run: _Run, status: str, t_end: float) -> Trajectory:
+    """The Trajectory of a finished run: its segments, events, final state and status."""
     _t, x, y, vx, vy, om = run.final
     return Trajectory(
-        p,
+        run.p,
         tuple(run.segments),
         tuple(run.events),
-        float(t_end),
+        t_end,
         (x, y, vx, vy, om),
         status,
         MESSAGES[status],
-        rtol,
+        run.rtol,
         run.counts,
     )
 
 
-def _loop(run: _Run, t, x, y, vx, vy, om, t_end) -> str:
+# ---------------------------------------------------------------- flights
+
+
+def _flight(run: _Run, state: State, t_end: float, leaving: int | None) -> tuple[str | None, State]:
+    r"""Free flight to the next impact, or to t_end (status "completed").
+
+    Off contact, eq. (2) of the seed is free fall under the body force (mu, -1): the
+    parabola :math:`\mathbf p(t) = \mathbf p_0 + \mathbf v_0 t + \tfrac12(\mu, -1)t^2`
+    (:func:`core_grain.flight.position`). The impact with line grain n is the first
+    approaching root of the quartic :math:`|\mathbf p(t) - (n\lambda, 0)|^2 = 1`
+    (:func:`core_grain.flight.next_impact`; ``leaving`` is the grain a take-off leaves
+    tangentially). At the impact the centre is put back on the circle r = 1 (round-off
+    only: the root is polished).
+    """
+    t, x, y, vx, vy, om = state
     p = run.p
-    lam, mu = p.lam, p.mu
-    contact: tuple[int, str, float] | None = None  # (grain, mode, sigma)
-    take_off = False  # a take-off event (N = 0 crossing down) starts a flight at once
-    contact_grain = -1
-    while True:
-        if len(run.events) >= run.max_events:
-            run.final = (t, x, y, vx, vy, om)
-            return "max_events"
-        if contact is None:
-            touching = _touching(x, y, lam)
-            osculating = None
-            if take_off:  # the parabola osculates the circle it leaves (N = 0)
-                outcome = ("flight", x, y, vx, vy, om, -1, "", 0.0)
-                osculating = contact_grain
-                take_off = False
-            else:
-                outcome = _resolve(run, t, x, y, vx, vy, om, touching)
-            if outcome[0] == "stopped":
-                run.final = (t, *outcome[1:])
-                return "stopped"
-            if outcome[0] == "trapped":
-                _, x, y, vx, vy, om = outcome
-                run.segments.append(Segment(REST, t, t_end, -1, (x, y), y_integral=y * (t_end - t)))
-                run.final = (t_end, x, y, 0.0, 0.0, om)
-                return "trapped"
-            kind, x, y, vx, vy, om, grain, mode, sigma = outcome
-            if kind == "contact":
-                contact = (grain, mode, sigma)
+    lam = p.lam
+    start = tuple(_touching(x, y, lam))
+    dt, n = flight.next_impact((x, y), (vx, vy), p.mu, lam, start, leaving)
+    t1 = min(t + dt, t_end)
+    y_int = _flight_height_integral(y, vy, t1 - t)
+    run.segments.append(Segment(FLIGHT, t, t1, -1, (x, y), (vx, vy), om, y_integral=y_int))
+    run.counts["flights"] += 1
+    x, y, vx, vy = flight.position((x, y), (vx, vy), p.mu, t1 - t)
+    if t1 >= t_end:
+        return "completed", (t1, x, y, vx, vy, om)
+    r = math.hypot(x - n * lam, y)
+    return None, (t1, n * lam + (x - n * lam) / r, y / r, vx, vy, om)
+
+
+def _flight_height_integral(y0: float, vy0: float, dt: float) -> float:
+    """Integral of the height y dt over a flight of duration dt (for orbit averages).
+
+    From height y0 at vertical velocity vy0 under y'' = -1: y0 dt + vy0 dt^2 / 2 - dt^3 / 6.
+    """
+    return y0 * dt + 0.5 * vy0 * dt**2 - dt**3 / 6.0
+
+
+# ---------------------------------------------------------------- impacts and collisions
+
+
+def _impact(run: _Run, state: State, t_end: float) -> tuple[str | None, State, Contact | None]:
+    """One instant on the line: the collisions, then rest, a contact phase or a flight.
+
+    Returns (status, state, contact): status "stopped" (stop condition) or "trapped"
+    (rest rule) ends the run; otherwise ``contact`` is the contact phase that starts
+    here (rest on the downstream grain of a hollow, or the Zeno rule), None for a flight.
+    """
+    t, x, y, vx, vy, om = state
+    touching = _touching(x, y, run.p.lam)
+    stopped, vx, vy, om = _collisions(run, t, x, y, vx, vy, om, touching)
+    if stopped:
+        return "stopped", (t, x, y, vx, vy, om), None
+    # the grain now recedes from (or slides along) every grain it touches
+    if _at_rest(run, touching, vx, vy):
+        return _rest_in_hollow(run, t, om, touching, t_end)
+    zeno = _zeno_contact(run, x, y, vx, vy, om, touching)
+    if zeno is None:
+        return None, (t, x, y, vx, vy, om), None
+    contact, vx, vy = zeno
+    return None, (t, x, y, vx, vy, om), contact
+
+
+def _collisions(
+    run: _Run, t: float, x: float, y: float, vx: float, vy: float, om: float, touching: list[int]
+) -> tuple[bool, float, float, float]:
+    r"""The collisions of one instant, the most approaching grain first, until none approaches.
+
+    Each is the instantaneous map of :func:`core_grain.contact.collide` (seed eq. (2)):
+    :math:`\dot r^+ = -e\,\dot r^-`, normal impulse :math:`J_N = -(1+e)\dot r^-`, tangential
+    Coulomb impulse :math:`J_T` (``run.rule``). In a hollow (two grains touched) they
+    cascade; a speed below ``rest_speed`` ends the cascade at rest (v = 0). Returns
+    (stopped by the stop condition, vx, vy, omega).
+    """
+    p = run.p
+    lam = p.lam
+    for _ in range(10_000):
+        rds = {}  # r' = v . u_r about each touched grain (a plain loop: this is hot)
+        for m in touching:
+            th = math.atan2(x - m * lam, y)
+            (urx, ury), _ = unit_vectors(th)
+            rds[m] = vx * urx + vy * ury
+        approaching = [m for m in touching if rds[m] < -run.zeno]
+        if not approaching:
+            return False, vx, vy, om
+        m = min(approaching, key=lambda k: rds[k])
+        th = math.atan2(x - m * lam, y)
+        vx, vy, om, _rd_p, _w_p = collide(th, vx, vy, om, p.e, p.f, p.j, run.rule)
+        run.counts["collisions"] += 1
+        if run.event(t, "collision", m, x, y, vx, vy, om):
+            return True, vx, vy, om
+        if _at_rest(run, touching, vx, vy):
+            return False, 0.0, 0.0, om
+    msg = "collision cascade in a hollow did not end"  # pragma: no cover - rest_speed
+    raise RuntimeError(msg)  # pragma: no cover
+
+
+# ---------------------------------------------------------------- stopping rules
+
+
+def _out_of_events(run: _Run) -> bool:
+    """Max-events rule: the run stops once it has recorded ``max_events`` events."""
+    return len(run.events) >= run.max_events
+
+
+def _at_rest(run: _Run, touching: list[int], vx: float, vy: float) -> bool:
+    """Rest rule: in a hollow (touching two grains) a speed |v| < rest_speed is rest."""
+    return len(touching) == 2 and math.hypot(vx, vy) < run.rest_speed
+
+
+def _rest_in_hollow(
+    run: _Run, t: float, om: float, touching: list[int], t_end: float
+) -> tuple[str | None, State, Contact | None]:
+    """A grain at rest in a hollow: trapped until t_end if mu <= mu_s (status "trapped",
+    a rest segment), otherwise it starts a contact phase up the downstream grain from rest.
+
+    At rest it touches both grains: it is put in the hollow itself, at
+    ((n + 1/2) lam, cos theta_h) (the touching test has 1e-9 slack).
+    """
+    p = run.p
+    x, y = (min(touching) + 0.5) * p.lam, math.cos(p.theta_h)
+    if p.mu <= p.mu_s:
+        run.event(t, "trapped", touching[0], x, y, 0.0, 0.0, om)
+        run.segments.append(Segment(REST, t, t_end, -1, (x, y), y_integral=y * (t_end - t)))
+        return "trapped", (t_end, x, y, 0.0, 0.0, om), None
+    down = max(touching)  # roll up the downstream grain from rest
+    th = math.atan2(x - down * p.lam, y)
+    om = om if p.f == 0.0 else 0.0  # with friction it starts from rest, spin included
+    return None, (t, x, y, 0.0, 0.0, om), _contact_mode(p, down, th, 0.0, om)
+
+
+def _zeno_contact(
+    run: _Run, x: float, y: float, vx: float, vy: float, om: float, touching: list[int]
+) -> tuple[Contact, float, float] | None:
+    """Zeno rule: a touched grain with |r'| <= zeno_velocity is a contact (r' := 0).
+
+    This ends a chattering (inelastic-collapse) sequence, whose neglected bounces would
+    last about 2 zeno_velocity / (N (1 - e)). Returns the contact phase and the velocity
+    projected on the tangent, w u_t, or None (a flight follows).
+    """
+    lam = run.p.lam
+    for m in touching:
+        th = math.atan2(x - m * lam, y)
+        (urx, ury), (utx, uty) = unit_vectors(th)
+        rd = vx * urx + vy * ury
+        if abs(rd) <= run.zeno:
+            w = vx * utx + vy * uty
+            # moving into the other grain of a hollow along this circle: not a contact
+            if len(touching) == 2 and ((th > 0 and w > 0) or (th < 0 and w < 0)):
                 continue
-            # flight
-            start = tuple(_touching(x, y, lam))
-            dt, n = flight.next_impact((x, y), (vx, vy), mu, lam, start, osculating)
-            t1 = min(t + dt, t_end)
-            run.segments.append(
-                Segment(
-                    FLIGHT,
-                    t,
-                    t1,
-                    -1,
-                    (x, y),
-                    (vx, vy),
-                    om,
-                    y_integral=y * (t1 - t) + 0.5 * vy * (t1 - t) ** 2 - (t1 - t) ** 3 / 6.0,
-                )
-            )
-            run.counts["flights"] += 1
-            x, y, vx, vy = flight.position((x, y), (vx, vy), mu, t1 - t)
-            t = t1
-            if t >= t_end:
-                run.final = (t, x, y, vx, vy, om)
-                return "completed"
-            # snap onto the contact circle (round-off only: the root is polished)
-            r = math.hypot(x - n * lam, y)
-            x, y = n * lam + (x - n * lam) / r, y / r
-            continue
-        grain, mode, sigma = contact
-        th = math.atan2(x - grain * lam, y)
-        (_, _), (utx, uty) = unit_vectors(th)
-        w = vx * utx + vy * uty
-        end: PhaseEnd = integrate_phase(p, mode, sigma, t, th, w, om, t_end, run.rtol, run.exact)
-        run.counts["contact_phases"] += 1
-        run.segments.append(Segment(mode, t, end.t, grain, sol=end.sol, y_integral=end.y_integral))
-        t, th, w, om = end.t, end.theta, end.w, end.omega
-        if end.reason == "hollow_fwd":
-            th = p.theta_h
-        elif end.reason == "hollow_back":
-            th = -p.theta_h
-        (_, _), (utx, uty) = unit_vectors(th)
-        x, y = grain * lam + math.sin(th), math.cos(th)
-        vx, vy = w * utx, w * uty
-        if end.reason == "t_end":
-            run.final = (t, x, y, vx, vy, om)
-            return "completed"
-        if run.event(t, end.reason, grain, x, y, vx, vy, om):
-            run.final = (t, x, y, vx, vy, om)
-            return "stopped"
-        if end.reason in ("slip", "stick"):
-            # At slip onset the cone is saturated: slide the way the rolling torque pulls.
-            # At a stick, roll if the cone allows it, otherwise the slip reverses.
-            t_roll = rolling_torque(th, p.mu, p.j)
-            n_force = normal_force(th, w, p.mu)
-            if end.reason == "stick" and abs(t_roll) < p.f * n_force:
-                contact = (grain, ROLL, 0.0)
-            else:
-                contact = (grain, SLIDE, -math.copysign(1.0, t_roll))
-            continue
-        contact = None  # take-off or hollow: resolve collisions / flight from here
-        take_off = end.reason == "takeoff"
-        contact_grain = grain
+            mode = _contact_mode(run.p, m, th, w, om)
+            if mode is not None:
+                if rd != 0.0:
+                    run.counts["zeno_cuts"] += 1
+                return mode, w * utx, w * uty
+    return None
 
 
-def _contact_mode(p: GrainParams, grain: int, th: float, w: float, om: float):
-    """Contact phase that starts at (th, w, om) on r = 1, or None if the grain takes off."""
+# ---------------------------------------------------------------- contact phases
+
+
+def _contact_mode(p: GrainParams, grain: int, th: float, w: float, om: float) -> Contact | None:
+    """Contact phase that starts at (th, w, om) on r = 1, or None if the grain takes off.
+
+    N = cos th - mu sin th - w^2 <= 0: take-off. f = 0: frictionless sliding. A slip
+    s = w - om/2 != 0: Coulomb sliding against it. Otherwise rolling if the torque it
+    needs lies in the cone, |T| <= f N, else sliding the way T pulls.
+    """
     n_force = normal_force(th, w, p.mu)
     if n_force <= 0.0:
         return None
@@ -393,54 +543,59 @@ def _contact_mode(p: GrainParams, grain: int, th: float, w: float, om: float):
     return (grain, SLIDE, -math.copysign(1.0, t_roll))
 
 
-def _resolve(run: _Run, t, x, y, vx, vy, om, touching: list[int]):
-    """Collisions at one instant (a cascade in a hollow), then contact or flight."""
+def _contact_phase(
+    run: _Run, state: State, contact: Contact, t_end: float
+) -> tuple[str | None, State, Contact | None, int | None]:
+    r"""One contact phase on r = 1 about line grain n, to its event or t_end.
+
+    Seed eq. (2) with r = 1, r' = 0: rolling, :math:`(1+4j)\ddot\theta = \sin\theta +
+    \mu\cos\theta`, or Coulomb sliding, in closed form or by DOP853
+    (:func:`core_grain.rolling.integrate_phase`). Returns (status, state, next contact,
+    leaving): status "completed" (t_end) or "stopped"; a slip or a stick starts the next
+    phase at once (:func:`_after_slip_or_stick`); a take-off gives the grain left
+    (a flight follows), a hollow neither (collisions follow).
+    """
+    t, x, y, vx, vy, om = state
+    grain, mode, sigma = contact
     p = run.p
-    lam = p.lam
-    for _ in range(10_000):
-        rds = {}
-        for m in touching:
-            th = math.atan2(x - m * lam, y)
-            (urx, ury), _ = unit_vectors(th)
-            rds[m] = vx * urx + vy * ury
-        approaching = [m for m in touching if rds[m] < -run.zeno]
-        if not approaching:
-            break
-        m = min(approaching, key=lambda k: rds[k])
-        th = math.atan2(x - m * lam, y)
-        vx, vy, om, _rd_p, _w_p = collide(th, vx, vy, om, p.e, p.f, p.j, run.rule)
-        run.counts["collisions"] += 1
-        if run.event(t, "collision", m, x, y, vx, vy, om):
-            return ("stopped", x, y, vx, vy, om)
-        if len(touching) == 2 and math.hypot(vx, vy) < run.rest_speed:
-            vx = vy = 0.0
-            break
-    else:  # pragma: no cover - guarded by rest_speed
-        msg = "collision cascade in a hollow did not end"
-        raise RuntimeError(msg)
-    # the grain now recedes from (or slides along) every grain it touches
-    if len(touching) == 2 and math.hypot(vx, vy) < run.rest_speed:
-        # at rest it touches both grains: the hollow itself (the touching test has 1e-9 slack)
-        x, y = (min(touching) + 0.5) * lam, math.cos(p.theta_h)
-        if p.mu <= p.mu_s:
-            run.event(t, "trapped", touching[0], x, y, 0.0, 0.0, om)
-            return ("trapped", x, y, 0.0, 0.0, om)
-        down = max(touching)  # roll up the downstream grain from rest
-        th = math.atan2(x - down * lam, y)
-        mode = _contact_mode(p, down, th, 0.0, om if p.f == 0.0 else 0.0)
-        return ("contact", x, y, 0.0, 0.0, om if p.f == 0.0 else 0.0, *mode)
-    for m in touching:
-        th = math.atan2(x - m * lam, y)
-        (urx, ury), (utx, uty) = unit_vectors(th)
-        rd = vx * urx + vy * ury
-        if abs(rd) <= run.zeno:
-            w = vx * utx + vy * uty
-            # moving into the other grain of a hollow along this circle: not a contact
-            if len(touching) == 2 and ((th > 0 and w > 0) or (th < 0 and w < 0)):
-                continue
-            mode = _contact_mode(p, m, th, w, om)
-            if mode is not None:
-                if rd != 0.0:
-                    run.counts["zeno_cuts"] += 1
-                return ("contact", x, y, w * utx, w * uty, om, *mode)
-    return ("flight", x, y, vx, vy, om, -1, "", 0.0)
+    th = math.atan2(x - grain * p.lam, y)
+    (_, _), (utx, uty) = unit_vectors(th)
+    w = vx * utx + vy * uty
+    end: PhaseEnd = integrate_phase(p, mode, sigma, t, th, w, om, t_end, run.rtol, run.exact)
+    run.counts["contact_phases"] += 1
+    run.segments.append(Segment(mode, t, end.t, grain, sol=end.sol, y_integral=end.y_integral))
+    th, state = _phase_end_state(p, grain, end)
+    if end.reason == "t_end":
+        return "completed", state, None, None
+    t, x, y, vx, vy, om = state
+    if run.event(t, end.reason, grain, x, y, vx, vy, om):
+        return "stopped", state, None, None
+    if end.reason in ("slip", "stick"):
+        return None, state, _after_slip_or_stick(p, grain, end.reason, th, end.w), None
+    return None, state, None, grain if end.reason == "takeoff" else None
+
+
+def _phase_end_state(p: GrainParams, grain: int, end: PhaseEnd) -> tuple[float, State]:
+    """Angle and Cartesian state at the end of a phase: x = n lam + sin th, y = cos th,
+    v = w u_t with u_t = (cos th, -sin th); a hollow is put exactly at th = +-theta_h."""
+    th = end.theta
+    if end.reason == "hollow_fwd":
+        th = p.theta_h
+    elif end.reason == "hollow_back":
+        th = -p.theta_h
+    (_, _), (utx, uty) = unit_vectors(th)
+    w = end.w
+    return th, (end.t, grain * p.lam + math.sin(th), math.cos(th), w * utx, w * uty, end.omega)
+
+
+def _after_slip_or_stick(p: GrainParams, grain: int, reason: str, th: float, w: float) -> Contact:
+    """The phase after a slip onset or a stick, from the Coulomb cone |T| <= f N.
+
+    At slip onset the cone is saturated: slide the way the rolling torque T pulls. At a
+    stick, roll if the cone allows it (|T| < f N), otherwise the slip reverses.
+    """
+    t_roll = rolling_torque(th, p.mu, p.j)
+    n_force = normal_force(th, w, p.mu)
+    if reason == "stick" and abs(t_roll) < p.f * n_force:
+        return (grain, ROLL, 0.0)
+    return (grain, SLIDE, -math.copysign(1.0, t_roll))
