@@ -30,6 +30,7 @@ Positions inside the phase invert the elliptic clock (vectorised bisection).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from scipy.integrate import quad, solve_ivp
@@ -188,104 +189,172 @@ def exact_phase(
     t_end: float,
     rtol: float,
 ):
-    """Energy-conserving contact phase from (theta, w); same result type as the ODE path."""
-    mu, j, th_h = p.mu, p.j, p.theta_h
-    m = 1.0 + 4.0 * j if mode == ROLL else 1.0
-    r, phi = math.hypot(1.0, mu), math.atan(mu)
-    k_slip = 4.0 * j / (1.0 + 4.0 * j)
-    psi = theta + phi
-    delta = 0.5 * m * w * w - 2.0 * r * math.sin(0.5 * psi) ** 2
-    e_tot = r + delta
+    """Energy-conserving contact phase from (theta, w); same result type as the ODE path.
+
+    The method (module docstring): the energy E of the phase (:func:`_phase_energy`);
+    None on the separatrix, where the ODE path takes over; at rest on the top, an
+    equilibrium until t_end (:func:`_rest_on_top`). Otherwise leg after leg, a turning
+    point reversing the motion: a leg ends at the turning point or the hollow of its
+    regime (:func:`_turn_or_hollow`) unless take-off (:func:`_takeoff`, closed form) or
+    slip onset (:func:`_slip_onset`, Brent) comes first; it lasts the elliptic clock's
+    time, cut at t_end (:func:`_psi_at`); the first leg end that is not a turning point
+    ends the phase (:func:`_phase_end`).
+    """
+    m, r, phi, psi, delta = _phase_energy(p.mu, p.j, mode, theta, w)
     if abs(delta) < _SEPARATRIX:  # on the separatrix the clock loses its digits: use DOP853
         return None
-    leg = _Leg(delta, r, m)
-    rhs = rhs_roll(mu, j) if mode == ROLL else rhs_slide(mu, 0.0, j, 0.0)
-    y0 = [theta, w, 2.0 * w if mode == ROLL else omega, 0.0]
-    s = (
-        math.copysign(1.0, w)
-        if w != 0.0
-        else (math.copysign(1.0, math.sin(psi)) if math.sin(psi) != 0.0 else 0.0)
-    )
+    s = _direction(w, psi)
     if s == 0.0:  # at rest on the top: an (unstable) equilibrium until t_end
-        return PhaseEnd(
-            t_end,
-            theta,
-            0.0,
-            y0[2],
-            math.cos(theta) * (t_end - t0),
-            "t_end",
-            LazyDense(rhs, t0, t_end, y0, rtol),
-            t0,
-        )
-
-    def n_force(ps):
-        return r * math.cos(ps) - leg.speed2(ps)
-
-    def slip(ps):
-        return p.f * n_force(ps) - k_slip * r * abs(math.sin(ps))
-
-    t = t0
-    y_int = None  # the height integral is computed on demand (ExactDense.height_integral)
-    c_to = 2.0 * e_tot / (r * (m + 2.0))
-    legs = []
-    om_fixed = None if mode == ROLL else omega
+        return _rest_on_top(p, mode, t0, theta, w, omega, t_end, rtol)
+    leg = _Leg(delta, r, m)
+    c_to = 2.0 * (r + delta) / (r * (m + 2.0))  # take-off where cos(psi) = c_to
+    k_slip = 4.0 * p.j / (1.0 + 4.0 * p.j)
+    slip = _slip_margin(leg, p.f, k_slip) if mode == ROLL and p.f > 0.0 else None
+    t, legs = t0, []
     for _ in range(3):
-        uphill = s * psi < 0.0
-        turning = uphill and not leg.above
-        if turning:
-            psi_end, reason = -s * 2.0 * math.asin(math.sqrt(leg.a)), "turn"
-        else:
-            psi_end, reason = s * th_h + phi, "hollow_fwd" if s > 0 else "hollow_back"
-        # take-off: N decreases through 0 where |psi| grows past acos(c)
-        if abs(c_to) <= 1.0:
-            for cand in (math.acos(c_to), -math.acos(c_to)):
-                moving_out = s * cand > 0.0
-                if moving_out and s * (cand - psi) > 1e-15 and s * (psi_end - cand) >= 0.0:
-                    psi_end, reason = cand, "takeoff"
-        if mode == ROLL and p.f > 0.0:
-            grid = np.linspace(psi, psi_end, _N_SCAN + 1)
-            if psi * psi_end < 0.0:  # the kink of |sin psi| at the top is a node
-                grid = np.sort(np.append(grid, 0.0))[:: int(s)]
-            vals = [slip(g) for g in grid]
-            for a_, b_, va, vb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:], strict=True):
-                if vb < 0.0 <= va or (va < 0.0 and a_ == psi and vb < va):
-                    hit = brentq(slip, a_, b_, xtol=1e-15) if va >= 0.0 else a_
-                    psi_end, reason = hit, "slip"
-                    break
-        dt = abs(leg.clock(psi_end) - leg.clock(psi))
-        if t + dt > t_end:  # stop inside the leg: invert the clock
-            target = t_end - t
-            c0 = leg.clock(psi)
-            psi_stop = brentq(
-                lambda ps, c0=c0, tg=target: abs(leg.clock(ps) - c0) - tg, psi, psi_end, xtol=1e-15
-            )
-            legs.append((t, t_end, psi, psi_stop, s, leg))
-            w_end = s * math.sqrt(leg.speed2(psi_stop))
-            om = 2.0 * w_end if mode == ROLL else omega
-            return PhaseEnd(
-                t_end,
-                psi_stop - phi,
-                w_end,
-                om,
-                y_int,
-                "t_end",
-                ExactDense(legs, phi, om_fixed, t0),
-                t0,
-            )
-        legs.append((t, t + dt, psi, psi_end, s, leg))
-        t += dt
+        psi_end, reason = _turn_or_hollow(leg, psi, s, phi, p.theta_h)
+        psi_end, reason = _takeoff(c_to, psi, s, psi_end, reason)
+        if slip is not None:
+            psi_end, reason = _slip_onset(slip, psi, s, psi_end, reason)
+        t1 = t + abs(leg.clock(psi_end) - leg.clock(psi))
+        if t1 > t_end:  # t_end comes first: stop inside the leg
+            psi_end, reason, t1 = _psi_at(leg, psi, psi_end, t_end - t), "t_end", t_end
+        legs.append((t, t1, psi, psi_end, s, leg))
         if reason != "turn":
-            w_end = s * math.sqrt(leg.speed2(psi_end))
-            om = 2.0 * w_end if mode == ROLL else omega
-            th_end = psi_end - phi
-            if reason.startswith("hollow"):
-                th_end = s * th_h
-            return PhaseEnd(
-                t, th_end, w_end, om, y_int, reason, ExactDense(legs, phi, om_fixed, t0), t0
-            )
-        psi, s = psi_end, -s  # turning point: the phase goes on backwards
+            return _phase_end(mode, omega, t0, legs, phi, p.theta_h, reason)
+        t, psi, s = t1, psi_end, -s  # turning point: the phase goes on backwards
     msg = "closed-form contact phase did not end within three legs"
     raise RuntimeError(msg)
+
+
+def _phase_energy(
+    mu: float, j: float, mode: str, theta: float, w: float
+) -> tuple[float, float, float, float, float]:
+    r"""The conserved energy of a phase, :math:`E = \tfrac m2\dot\theta^2 + R\cos\psi`.
+
+    Returns (m, R, phi, psi, delta): the effective mass m (1 + 4j rolling, 1 sliding),
+    :math:`R = \sqrt{1+\mu^2}`, :math:`\tan\varphi = \mu`, :math:`\psi = \theta + \varphi`
+    and delta = E - R, computed without cancellation near the top (delta = 0) as
+    :math:`\tfrac m2\dot\theta^2 - 2R\sin^2(\psi/2)`. Rescaled units (m P d).
+    """
+    m = 1.0 + 4.0 * j if mode == ROLL else 1.0
+    r, phi = math.hypot(1.0, mu), math.atan(mu)
+    psi = theta + phi
+    delta = 0.5 * m * w * w - 2.0 * r * math.sin(0.5 * psi) ** 2
+    return m, r, phi, psi, delta
+
+
+def _direction(w: float, psi: float) -> float:
+    """Sign of d(psi)/dt at the start: that of w, or from rest the way the potential
+    R cos(psi) pushes (away from the top, sign of sin psi); 0 at rest on the top."""
+    if w != 0.0:
+        return math.copysign(1.0, w)
+    sn = math.sin(psi)
+    return math.copysign(1.0, sn) if sn != 0.0 else 0.0
+
+
+def _rest_on_top(
+    p: GrainParams,
+    mode: str,
+    t0: float,
+    theta: float,
+    w: float,
+    omega: float,
+    t_end: float,
+    rtol: float,
+) -> PhaseEnd:
+    """At rest on the top (psi = 0, w = 0): an unstable equilibrium until t_end.
+
+    The height integral is cos(theta) (t_end - t0); the dense output is the ODE's,
+    integrated only if asked for.
+    """
+    rhs = rhs_roll(p.mu, p.j) if mode == ROLL else rhs_slide(p.mu, 0.0, p.j, 0.0)
+    y0 = [theta, w, 2.0 * w if mode == ROLL else omega, 0.0]
+    dense = LazyDense(rhs, t0, t_end, y0, rtol)
+    return PhaseEnd(t_end, theta, 0.0, y0[2], math.cos(theta) * (t_end - t0), "t_end", dense, t0)
+
+
+def _turn_or_hollow(leg: _Leg, psi: float, s: float, phi: float, th_h: float) -> tuple[float, str]:
+    r"""Where a leg from psi, moving as sign s, ends in its regime (closed form).
+
+    Below the top (:math:`E \le R`) a leg going uphill (s psi < 0) turns back at
+    :math:`\cos\psi_t = E/R`, i.e. :math:`\psi_t = -2s\arcsin\sqrt a`, a = (R - E)/(2R);
+    otherwise (above the top, or downhill) it runs to the hollow theta = s theta_h.
+    """
+    if s * psi < 0.0 and not leg.above:
+        return -s * 2.0 * math.asin(math.sqrt(leg.a)), "turn"
+    return s * th_h + phi, "hollow_fwd" if s > 0 else "hollow_back"
+
+
+def _takeoff(c_to: float, psi: float, s: float, psi_end: float, reason: str) -> tuple[float, str]:
+    r"""Take-off before psi_end, in closed form, else (psi_end, reason) unchanged.
+
+    :math:`N = R(1 + 2/m)(\cos\psi - c)` decreases through 0 where |psi| grows past
+    :math:`\arccos c`, with c = ``c_to`` = 2E / (R (m + 2)).
+    """
+    if abs(c_to) <= 1.0:
+        for cand in (math.acos(c_to), -math.acos(c_to)):
+            moving_out = s * cand > 0.0
+            if moving_out and s * (cand - psi) > 1e-15 and s * (psi_end - cand) >= 0.0:
+                psi_end, reason = cand, "takeoff"
+    return psi_end, reason
+
+
+def _slip_margin(leg: _Leg, f: float, k_slip: float) -> Callable[[float], float]:
+    r"""The Coulomb margin of rolling along the leg, :math:`fN - |T|` as a function of psi.
+
+    :math:`N = R\cos\psi - \dot\theta^2` and :math:`|T| = \tfrac{4j}{1+4j}R|\sin\psi|`
+    (``k_slip`` = 4j / (1 + 4j)); rolling holds while the margin is >= 0.
+    """
+    r = leg.r
+
+    def slip(ps: float) -> float:
+        return f * (r * math.cos(ps) - leg.speed2(ps)) - k_slip * r * abs(math.sin(ps))
+
+    return slip
+
+
+def _slip_onset(
+    slip: Callable[[float], float], psi: float, s: float, psi_end: float, reason: str
+) -> tuple[float, str]:
+    """Slip onset before psi_end, else (psi_end, reason) unchanged.
+
+    The first sign change of the margin ``slip`` (from >= 0 to < 0) on a scan of
+    _N_SCAN sub-intervals, the top (the kink of |sin psi|) a node, located by Brent's
+    method; a margin already negative and falling at the start slips at once.
+    """
+    grid = np.linspace(psi, psi_end, _N_SCAN + 1)
+    if psi * psi_end < 0.0:  # the kink of |sin psi| at the top is a node
+        grid = np.sort(np.append(grid, 0.0))[:: int(s)]
+    vals = [slip(g) for g in grid]
+    for a_, b_, va, vb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:], strict=True):
+        if vb < 0.0 <= va or (va < 0.0 and a_ == psi and vb < va):
+            return (brentq(slip, a_, b_, xtol=1e-15) if va >= 0.0 else a_), "slip"
+    return psi_end, reason
+
+
+def _psi_at(leg: _Leg, psi: float, psi_end: float, elapsed: float) -> float:
+    """The psi reached ``elapsed`` after psi on the leg towards psi_end: the elliptic
+    clock inverted, |clock(psi') - clock(psi)| = elapsed, by Brent's method."""
+    c0 = leg.clock(psi)
+    return brentq(lambda ps: abs(leg.clock(ps) - c0) - elapsed, psi, psi_end, xtol=1e-15)
+
+
+def _phase_end(
+    mode: str, omega: float, t0: float, legs: list, phi: float, th_h: float, reason: str
+) -> PhaseEnd:
+    """The PhaseEnd at the end of the last leg, with the phase's dense output.
+
+    theta = psi - phi (exactly s theta_h at a hollow), w = s sqrt((2/m)(E - R cos psi)),
+    omega = 2 w rolling or kept sliding; the height integral is left to
+    :meth:`ExactDense.height_integral` (computed on demand).
+    """
+    _ta, t, _pa, psi_end, s, leg = legs[-1]
+    w_end = s * math.sqrt(leg.speed2(psi_end))
+    om = 2.0 * w_end if mode == ROLL else omega
+    th_end = s * th_h if reason.startswith("hollow") else psi_end - phi
+    dense = ExactDense(legs, phi, None if mode == ROLL else omega, t0)
+    return PhaseEnd(t, th_end, w_end, om, None, reason, dense, t0)
 
 
 def _y_integral(leg: _Leg, psi_a: float, psi_b: float, phi: float) -> float:
