@@ -14,6 +14,7 @@ SI in, SI out; CSV files carry dimensionless columns too (z/d, u/sqrt(g d)).
 from __future__ import annotations
 
 import argparse
+import copy
 import csv
 import math
 from pathlib import Path
@@ -23,7 +24,7 @@ import numpy as np
 
 from continuum.flows.incline import flow_rule, solve_incline, threshold_curves
 from continuum.flows.shear import band_thickness_curve, solve_shear
-from continuum.laws.thickness import bind_thickness
+from continuum.laws.thickness import AnyThickness, bind_thickness
 from granflow.cli import UsageError
 from granflow.cli.options import (
     add_law_options,
@@ -322,38 +323,75 @@ def run_incline(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_hstop(args: argparse.Namespace) -> int:
-    material = material_from_args(args)
-    law = law_from_args(args)
-    thickness = thickness_from_args(args)
+def require_thickness(thickness: AnyThickness | None) -> AnyThickness:
+    """``hstop`` option check: the thickness law the curves are made of must be given."""
     if thickness is None:
         msg = "hstop needs a thickness law (--theta-1/--theta-2/--thickness-l or --thickness-data)"
         raise UsageError(msg)
-    if args.n_alpha < 2:
-        msg = f"--n-alpha={args.n_alpha} is out of range: it must be >= 2"
+    return thickness
+
+
+def hstop_slopes(alpha_min: float, alpha_max: float, n_alpha: int) -> np.ndarray:
+    """``hstop`` option check: the ``--n-alpha`` slopes of the curves, in degrees."""
+    if n_alpha < 2:
+        msg = f"--n-alpha={n_alpha} is out of range: it must be >= 2"
         raise UsageError(msg)
-    alphas = np.linspace(args.alpha_min, args.alpha_max, args.n_alpha)
-    curves = threshold_curves(alphas, law, thickness, material)
-    if args.rule_alphas is not None:
-        rule_alphas = np.asarray(args.rule_alphas, dtype=float)
-    else:
-        ok = np.isfinite(curves.h_stop) & (curves.h_stop > 0)
-        ok &= np.tan(np.radians(alphas)) < law.mu_max
-        if not np.any(ok):
-            msg = "no slope with a finite h_stop > 0 in the range; give --rule-alphas"
-            raise UsageError(msg)
-        sel = alphas[ok]
-        span = sel[-1] - sel[0]
-        rule_alphas = np.linspace(sel[0] + 0.1 * span, sel[-1] - 0.1 * span, 6)
-    ratios = np.asarray(args.rule_ratios or np.geomspace(1.05, 30.0, 20), dtype=float)
+    return np.linspace(alpha_min, alpha_max, n_alpha)
+
+
+def default_rule_slopes(alphas: np.ndarray, h_stop: np.ndarray, mu_max: float) -> np.ndarray:
+    """The 6 default slopes of the flow rule: inside the span where h_stop is finite.
+
+    The span is that of the slopes with a finite h_stop > 0 and tan(alpha) < mu_max (a
+    steeper slope accelerates without bound); its outer tenths are left out, where
+    h_stop runs off to 0 or infinity.
+    """
+    ok = np.isfinite(h_stop) & (h_stop > 0)
+    ok &= np.tan(np.radians(alphas)) < mu_max
+    if not np.any(ok):
+        msg = "no slope with a finite h_stop > 0 in the range; give --rule-alphas"
+        raise UsageError(msg)
+    sel = alphas[ok]
+    span = sel[-1] - sel[0]
+    return np.linspace(sel[0] + 0.1 * span, sel[-1] - 0.1 * span, 6)
+
+
+def rule_slopes(
+    given: list[float] | None, alphas: np.ndarray, h_stop: np.ndarray, mu_max: float
+) -> np.ndarray:
+    """The slopes of the flow rule: ``--rule-alphas``, else :func:`default_rule_slopes`."""
+    if given is not None:
+        return np.asarray(given, dtype=float)
+    return default_rule_slopes(alphas, h_stop, mu_max)
+
+
+def rule_ratios(given: list[float] | None) -> np.ndarray:
+    """``hstop`` option check: the h/h_stop of the flow rule (default 20 from 1.05 to 30)."""
+    ratios = np.asarray(given or np.geomspace(1.05, 30.0, 20), dtype=float)
     if np.any(~np.isfinite(ratios)) or np.any(ratios <= 0):
         msg = "--rule-ratios must be finite and > 0"
         raise UsageError(msg)
+    return ratios
+
+
+def hstop_flow_rule(
+    rule_alphas: np.ndarray,
+    ratios: np.ndarray,
+    law: Any,
+    thickness: AnyThickness,
+    material: Any,
+    args: argparse.Namespace,
+) -> Any:
+    """The flow rule Fr(h/h_stop) on the grid ``rule_alphas`` x ``ratios``.
+
+    Raises UsageError if h_stop is not finite and > 0 at one of the slopes (no layer
+    thickness h/h_stop exists there).
+    """
     hs = bind_thickness(thickness, law).h_stop(rule_alphas)
     if np.any(~np.isfinite(hs)) or np.any(hs <= 0):
         msg = f"h_stop is not finite and > 0 at every --rule-alphas {rule_alphas.tolist()}"
         raise UsageError(msg)
-    rule = flow_rule(
+    return flow_rule(
         rule_alphas,
         hs[:, None] * ratios[None, :],
         law,
@@ -362,165 +400,238 @@ def run_hstop(args: argparse.Namespace) -> int:
         n_eff=args.n_eff,
         pressure=args.pressure,
     )
-    if args.csv:
-        _write_columns(
-            args.csv,
-            {
-                "alpha_deg": curves.alpha_deg,
-                "h_start": curves.h_start,
-                "h_stop": curves.h_stop,
-                "h_start_over_d": curves.h_start / material.d,
-                "h_stop_over_d": curves.h_stop / material.d,
-            },
+
+
+def hstop_columns(curves: Any, d: float) -> dict[str, np.ndarray]:
+    """``hstop --csv``: the threshold curves, one row per slope, SI and in grain diameters."""
+    return {
+        "alpha_deg": curves.alpha_deg,
+        "h_start": curves.h_start,
+        "h_stop": curves.h_stop,
+        "h_start_over_d": curves.h_start / d,
+        "h_stop_over_d": curves.h_stop / d,
+    }
+
+
+def rule_beta(rule: Any) -> float | None:
+    """The slope beta of Fr ~ beta h/h_stop, or None if no point of the rule flows."""
+    return rule.beta() if np.any(rule.state == "flowing") else None
+
+
+HSTOP_UNITS: dict[str, Any] = {
+    "curves": {
+        "alpha_deg": "deg",
+        "h_start": "m",
+        "h_stop": "m",
+        "h_start_over_d": DIMENSIONLESS,
+        "h_stop_over_d": DIMENSIONLESS,
+    },
+    "flow_rule": {
+        "alpha_deg": "deg",
+        "h_over_h_stop": DIMENSIONLESS,
+        "h": "m",
+        "froude": DIMENSIONLESS,
+        "i": DIMENSIONLESS,
+        "beta": DIMENSIONLESS,
+    },
+    "n_eff": DIMENSIONLESS,
+}
+"""The ``units`` block of ``hstop --json`` (docs/cli.md)."""
+
+
+def hstop_json(
+    curves: Any,
+    rule: Any,
+    ratios: np.ndarray,
+    beta: float | None,
+    message: str,
+    args: argparse.Namespace,
+) -> dict[str, Any]:
+    """``hstop --json``: the threshold curves and the flow rule, the grids echoed."""
+    # the slopes and ratios are the grids the curves were computed on: inputs, echoed
+    out: dict[str, Any] = {
+        "status": "ok",
+        "message": message,
+        "curves": {**curves.to_dict(), "alpha_deg": echo(curves.alpha_deg)},
+        "flow_rule": {
+            "alpha_deg": echo(rule.alpha_deg),
+            "h_over_h_stop": echo(ratios),
+            "h": rule.h.tolist(),
+            "froude": rule.froude.tolist(),
+            "i": rule.i_flow.tolist(),
+            "state": rule.state.tolist(),
+            "beta": beta,
+            "pressure": rule.pressure,
+        },
+        "n_eff": echo(args.n_eff),
+        "units": copy.deepcopy(HSTOP_UNITS),
+    }
+    if args.plot:
+        out["plot"] = str(args.plot)
+    return out
+
+
+def print_hstop(
+    args: argparse.Namespace,
+    curves: Any,
+    rule: Any,
+    beta: float | None,
+    message: str,
+    d: float,
+) -> None:
+    """``hstop`` text: about ten rows of the curves in grain diameters, beta, the band."""
+    n = curves.alpha_deg.size
+    print(
+        f"h_start/h_stop at {n} slopes in [{args.alpha_min:g}, "
+        f"{args.alpha_max:g}] deg (h in grain diameters; inf: no layer flows):"
+    )
+    rows = list(zip(curves.alpha_deg, curves.h_start, curves.h_stop, strict=True))
+    for a, h1, h2 in rows[:: max(1, n // 10)]:
+        print(f"  alpha={a:6.2f}  h_start/d={h1 / d:10.4g}  h_stop/d={h2 / d:10.4g}")
+    if beta is not None:
+        n_flowing = int((rule.state == "flowing").sum())
+        print(
+            f"flow rule: Fr ~ beta h/h_stop with beta={beta:.4g} "
+            f"({n_flowing} flowing points, {args.pressure} pressure)"
         )
+    print(message)
+
+
+def run_hstop(args: argparse.Namespace) -> int:
+    """``granflow hstop``: the threshold curves h_start, h_stop and the flow rule.
+
+    Check the options, compute the curves on the slopes, then the flow rule on its own
+    grid, and write (CSV of the curves, plot), then print (JSON or text).
+    """
+    material = material_from_args(args)
+    law = law_from_args(args)
+    thickness = require_thickness(thickness_from_args(args))
+    alphas = hstop_slopes(args.alpha_min, args.alpha_max, args.n_alpha)
+    curves = threshold_curves(alphas, law, thickness, material)
+    rule_alphas = rule_slopes(args.rule_alphas, alphas, curves.h_stop, law.mu_max)
+    ratios = rule_ratios(args.rule_ratios)
+    rule = hstop_flow_rule(rule_alphas, ratios, law, thickness, material, args)
+    if args.csv:
+        _write_columns(args.csv, hstop_columns(curves, material.d))
     if args.plot:
         from granflow.plotting.flows import plot_hstop
 
         _save(plot_hstop(curves, rule), args.plot)
-    flowing = rule.state == "flowing"
-    beta = rule.beta() if np.any(flowing) else None
+    beta = rule_beta(rule)
     message = _band_message(curves)
     if args.json:
-        # the slopes and ratios are the grids the curves were computed on: inputs, echoed
-        out = {
-            "status": "ok",
-            "message": message,
-            "curves": {**curves.to_dict(), "alpha_deg": echo(curves.alpha_deg)},
-            "flow_rule": {
-                "alpha_deg": echo(rule.alpha_deg),
-                "h_over_h_stop": echo(ratios),
-                "h": rule.h.tolist(),
-                "froude": rule.froude.tolist(),
-                "i": rule.i_flow.tolist(),
-                "state": rule.state.tolist(),
-                "beta": beta,
-                "pressure": rule.pressure,
-            },
-            "n_eff": echo(args.n_eff),
-            "units": {
-                "curves": {
-                    "alpha_deg": "deg",
-                    "h_start": "m",
-                    "h_stop": "m",
-                    "h_start_over_d": DIMENSIONLESS,
-                    "h_stop_over_d": DIMENSIONLESS,
-                },
-                "flow_rule": {
-                    "alpha_deg": "deg",
-                    "h_over_h_stop": DIMENSIONLESS,
-                    "h": "m",
-                    "froude": DIMENSIONLESS,
-                    "i": DIMENSIONLESS,
-                    "beta": DIMENSIONLESS,
-                },
-                "n_eff": DIMENSIONLESS,
-            },
-        }
-        if args.plot:
-            out["plot"] = str(args.plot)
-        emit_json(out, args.pretty)
+        emit_json(hstop_json(curves, rule, ratios, beta, message, args), args.pretty)
     elif not args.quiet:
-        print(
-            f"h_start/h_stop at {alphas.size} slopes in [{args.alpha_min:g}, "
-            f"{args.alpha_max:g}] deg (h in grain diameters; inf: no layer flows):"
-        )
-        for a, h1, h2 in list(zip(alphas, curves.h_start, curves.h_stop, strict=True))[
-            :: max(1, alphas.size // 10)
-        ]:
-            print(
-                f"  alpha={a:6.2f}  h_start/d={h1 / material.d:10.4g}  "
-                f"h_stop/d={h2 / material.d:10.4g}"
-            )
-        if beta is not None:
-            print(
-                f"flow rule: Fr ~ beta h/h_stop with beta={beta:.4g} "
-                f"({int(flowing.sum())} flowing points, {args.pressure} pressure)"
-            )
-        print(message)
+        print_hstop(args, curves, rule, beta, message, material.d)
     return 0
 
 
-def run_shear(args: argparse.Namespace) -> int:
-    material = material_from_args(args)
-    law = law_from_args(args)
-    r = solve_shear(
+def shear_cell(args: argparse.Namespace) -> dict[str, Any]:
+    """The options of the shear cell shared by every solve: gap, P_w, n_eff, grid."""
+    return {
+        "gap": args.gap,
+        "p_wall": args.p_wall,
+        "n_eff": args.n_eff,
+        "n_points": args.n_points,
+    }
+
+
+def shear_band_sweep(args: argparse.Namespace, law: Any, material: Any) -> Any:
+    """The band thickness over ``--band-sweep`` P_w/(rho g d) at ``--v-wall``, or None.
+
+    Raises UsageError if the cell is driven at ``--tau``: the sweep is at fixed velocity.
+    """
+    if not args.band_sweep:
+        return None
+    if args.v_wall is None:
+        msg = "--band-sweep needs --v-wall (the sweep is at fixed wall velocity)"
+        raise UsageError(msg)
+    return band_thickness_curve(
         law,
         material,
         gap=args.gap,
-        p_wall=args.p_wall,
         v_wall=args.v_wall,
-        tau=args.tau,
-        gravity=args.gravity,
+        p_wall_over_rho_g_d=args.band_sweep,
         n_eff=args.n_eff,
-        n_points=args.n_points,
     )
-    band = None
-    if args.band_sweep:
-        if args.v_wall is None:
-            msg = "--band-sweep needs --v-wall (the sweep is at fixed wall velocity)"
-            raise UsageError(msg)
-        band = band_thickness_curve(
-            law,
-            material,
-            gap=args.gap,
-            v_wall=args.v_wall,
-            p_wall_over_rho_g_d=args.band_sweep,
-            n_eff=args.n_eff,
+
+
+def plot_shear_runs(r: Any, law: Any, material: Any, args: argparse.Namespace) -> None:
+    """``shear --plot``: the profile, next to the other gravity case if velocity-driven."""
+    from granflow.plotting.flows import plot_shear
+
+    runs = [r]
+    if r.u is not None and r.driven == "velocity":  # compare with the other gravity case
+        other = solve_shear(
+            law, material, v_wall=args.v_wall, gravity=not args.gravity, **shear_cell(args)
         )
+        runs.append(other)
+    _save(plot_shear(runs), args.plot)
+
+
+BAND_SWEEP_UNITS: dict[str, str] = {
+    "p_wall_over_rho_g_d": DIMENSIONLESS,
+    "band_yield_over_d": DIMENSIONLESS,
+    "band_90_over_d": DIMENSIONLESS,
+    "mu_wall": DIMENSIONLESS,
+    "gap_over_d": DIMENSIONLESS,
+    "v_wall": "m/s",
+    "n_eff": DIMENSIONLESS,
+}
+"""The units of ``shear --json``'s ``band_sweep`` block (docs/cli.md)."""
+
+
+def shear_output(r: Any, band: Any, args: argparse.Namespace) -> dict[str, Any]:
+    """``shear --json``: :func:`shear_json`, the band sweep (if any) and the plot file."""
+    out = shear_json(r, args)
+    if band is not None:
+        sweep = band.to_dict()
+        for k in ("p_wall_over_rho_g_d", "v_wall", "n_eff"):  # --band-sweep and the cell
+            sweep[k] = echo(sweep[k])
+        out["band_sweep"] = sweep
+        out["units"]["band_sweep"] = dict(BAND_SWEEP_UNITS)
+    if args.plot:
+        out["plot"] = str(args.plot)
+    return out
+
+
+def print_shear(r: Any, band: Any, args: argparse.Namespace, d: float) -> None:
+    """``shear`` text: the state, the wall's V and tau, the band widths in grain diameters."""
+    print(
+        f"plane shear, gap {args.gap:g} m ({args.gap / d:.4g} d), "
+        f"P_w={args.p_wall:g} Pa, {'gravity' if args.gravity else 'no gravity'}: {r.state}"
+    )
+    if r.state == "flowing":
+        print(f"  V={r.v_wall:.5g} m/s  tau={r.tau:.5g} Pa  tau/P_w={r.tau / r.p_wall:.5g}")
+        print(
+            f"  flowing layer {r.band_yield / d:.4g} d, 90% of the shear in {r.band_90 / d:.4g} d"
+        )
+    print(f"  {r.message}")
+    if band is not None:
+        for x, by, b9 in zip(
+            band.p_wall_over_rho_g_d, band.band_yield_over_d, band.band_90_over_d, strict=True
+        ):
+            print(f"  P_w/(rho g d)={x:8.4g}: band {by:.4g} d (yield), {b9:.4g} d (90%)")
+
+
+def run_shear(args: argparse.Namespace) -> int:
+    """``granflow shear``: the steady plane-shear cell, driven at V or at tau.
+
+    Solve the cell, then the optional band sweep, and write (CSV of the profile, plot),
+    then print (JSON or text).
+    """
+    material = material_from_args(args)
+    law = law_from_args(args)
+    r = solve_shear(
+        law, material, v_wall=args.v_wall, tau=args.tau, gravity=args.gravity, **shear_cell(args)
+    )
+    band = shear_band_sweep(args, law, material)
     if args.csv:
         _write_columns(args.csv, r.columns())
     if args.plot:
-        from granflow.plotting.flows import plot_shear
-
-        runs = [r]
-        if r.u is not None and r.driven == "velocity":  # compare with the other gravity case
-            runs.append(
-                solve_shear(
-                    law,
-                    material,
-                    gap=args.gap,
-                    p_wall=args.p_wall,
-                    v_wall=args.v_wall,
-                    gravity=not args.gravity,
-                    n_eff=args.n_eff,
-                    n_points=args.n_points,
-                )
-            )
-        _save(plot_shear(runs), args.plot)
+        plot_shear_runs(r, law, material, args)
     if args.json:
-        out = shear_json(r, args)
-        if band is not None:
-            sweep = band.to_dict()
-            for k in ("p_wall_over_rho_g_d", "v_wall", "n_eff"):  # --band-sweep and the cell
-                sweep[k] = echo(sweep[k])
-            out["band_sweep"] = sweep
-            out["units"]["band_sweep"] = {
-                "p_wall_over_rho_g_d": DIMENSIONLESS,
-                "band_yield_over_d": DIMENSIONLESS,
-                "band_90_over_d": DIMENSIONLESS,
-                "mu_wall": DIMENSIONLESS,
-                "gap_over_d": DIMENSIONLESS,
-                "v_wall": "m/s",
-                "n_eff": DIMENSIONLESS,
-            }
-        if args.plot:
-            out["plot"] = str(args.plot)
-        emit_json(out, args.pretty)
+        emit_json(shear_output(r, band, args), args.pretty)
     elif not args.quiet:
-        print(
-            f"plane shear, gap {args.gap:g} m ({args.gap / material.d:.4g} d), "
-            f"P_w={args.p_wall:g} Pa, {'gravity' if args.gravity else 'no gravity'}: {r.state}"
-        )
-        if r.state == "flowing":
-            print(f"  V={r.v_wall:.5g} m/s  tau={r.tau:.5g} Pa  tau/P_w={r.tau / r.p_wall:.5g}")
-            print(
-                f"  flowing layer {r.band_yield / material.d:.4g} d, 90% of the shear in "
-                f"{r.band_90 / material.d:.4g} d"
-            )
-        print(f"  {r.message}")
-        if band is not None:
-            for x, by, b9 in zip(
-                band.p_wall_over_rho_g_d, band.band_yield_over_d, band.band_90_over_d, strict=True
-            ):
-                print(f"  P_w/(rho g d)={x:8.4g}: band {by:.4g} d (yield), {b9:.4g} d (90%)")
+        print_shear(r, band, args, material.d)
     return 0
