@@ -12,12 +12,14 @@ module in ``granflow.cli.COMMAND_MODULES``).
 from __future__ import annotations
 
 import argparse
+import copy
 import csv
 import math
 import sys
 from typing import Any
 
 from core_grain.params import J_SEED
+from granflow.cli import UsageError
 from granflow.cli.grain import PARAMS_UNITS, grain_params, parse_range
 from granflow.cli.output import (
     DIMENSIONLESS,
@@ -82,14 +84,15 @@ def _bar(args, total: int, desc: str):
 
 
 def _floats(text: str, name: str) -> list[float]:
+    """Option check: ``text`` as a non-empty list of finite numbers (UsageError naming ``name``)."""
     try:
         vals = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
         msg = f"{name}={text!r} must be a comma-separated list of numbers, e.g. 0.15,0.3"
-        raise ValueError(msg) from None
+        raise UsageError(msg) from None
     if not vals or not all(math.isfinite(v) for v in vals):
         msg = f"{name}={text!r} must hold at least one finite number"
-        raise ValueError(msg)
+        raise UsageError(msg)
     return vals
 
 
@@ -116,18 +119,24 @@ def _cmd_rheology(args) -> int:
     return 0 if rep.status == 0 else 1
 
 
-def _cmd_friction(args) -> int:
-    from core_grain.friction import collapse, steady_curve, transients
+def friction_steady_curve(args: argparse.Namespace) -> Any:
+    """The grain's steady curve mu(v); RuntimeError if it did not converge."""
+    from core_grain.friction import steady_curve
 
-    mus = _floats(args.mus, "--mus")
-    pushes = _floats(args.pushes, "--pushes")
     with busy("steady curve", args.quiet):
         curve = steady_curve(args.e, args.f, args.j, args.lam, n_mu=args.n_mu)
     if curve.status != "converged":
         msg = f"no steady curve: {curve.message}"
         raise RuntimeError(msg)
+    return curve
+
+
+def friction_transients(args: argparse.Namespace, mus: list[float], pushes: list[float]) -> Any:
+    """One transient v(t) per (mu, push): the grain pushed out of its hollow at each mu."""
+    from core_grain.friction import transients
+
     with _bar(args, len(mus) * len(pushes), "transients") as bar:
-        runs = transients(
+        return transients(
             args.e,
             args.f,
             args.j,
@@ -138,24 +147,43 @@ def _cmd_friction(args) -> int:
             dt=args.dt,
             progress=lambda k, n: bar.update(1),
         )
-    coll = collapse(runs, curve, tol=args.tol)
-    if args.csv:
-        with open(args.csv, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["kind", "mu", "push", "t", "v", "mu_I"])
-            for m, v in zip(curve.mu, curve.v, strict=True):
-                w.writerow(["steady", f"{m:.10g}", "", "", f"{v:.10g}", f"{m:.10g}"])
-            for r in runs:
-                for t, v, mi in zip(r.t, r.v, r.mu_i, strict=True):
-                    w.writerow(["transient", r.mu, r.push, f"{t:.6g}", f"{v:.10g}", f"{mi:.10g}"])
-    law = None
-    if args.plot:
-        from continuum.laws.from_grain import exponential_law_from_grain
-        from granflow.plotting.grain_rheology import save_friction
 
-        law, _rep = exponential_law_from_grain(args.e, args.f, args.j, args.lam, curve=curve)
-        save_friction(curve, runs, args.plot, coll, law)
-    out = {
+
+def write_friction_csv(path: str, curve: Any, runs: Any) -> None:
+    """``friction --csv``: kind,mu,push,t,v,mu_I; the steady rows, then the transients'."""
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["kind", "mu", "push", "t", "v", "mu_I"])
+        for m, v in zip(curve.mu, curve.v, strict=True):
+            w.writerow(["steady", f"{m:.10g}", "", "", f"{v:.10g}", f"{m:.10g}"])
+        for r in runs:
+            for t, v, mi in zip(r.t, r.v, r.mu_i, strict=True):
+                w.writerow(["transient", r.mu, r.push, f"{t:.6g}", f"{v:.10g}", f"{mi:.10g}"])
+
+
+def plot_friction(args: argparse.Namespace, curve: Any, runs: Any, coll: Any) -> None:
+    """``friction --plot``: fig. 4a, with eq. (6) fitted to the steady curve."""
+    from continuum.laws.from_grain import exponential_law_from_grain
+    from granflow.plotting.grain_rheology import save_friction
+
+    law, _rep = exponential_law_from_grain(args.e, args.f, args.j, args.lam, curve=curve)
+    save_friction(curve, runs, args.plot, coll, law)
+
+
+FRICTION_UNITS: dict[str, Any] = {
+    "params": PARAMS_UNITS,
+    "steady": {"mu_d": _1, "mu_inf": _1, "i_inf": _V, "v_range": _V},
+    "transients": {"mu": _1, "push": _V},
+    "collapse": {"tol": _1, "v_lo": _V, "v_hi": _V, "max_deviation": _1},
+    "t_end": GRAIN_TIME,
+    "dt": GRAIN_TIME,
+}
+"""The ``units`` block of ``grain friction --json`` (docs/cli.md)."""
+
+
+def friction_json(curve: Any, runs: Any, coll: Any, args: argparse.Namespace) -> dict[str, Any]:
+    """``grain friction --json``: the collapse verdict, the steady curve and the transients."""
+    return {
         "status": coll.status,  # the command's verdict: do the transients collapse?
         "message": coll.message,
         "params": grain_params(args),
@@ -189,17 +217,30 @@ def _cmd_friction(args) -> int:
         },
         "t_end": echo(args.t_end),
         "dt": echo(args.dt),
-        "units": {
-            "params": PARAMS_UNITS,
-            "steady": {"mu_d": _1, "mu_inf": _1, "i_inf": _V, "v_range": _V},
-            "transients": {"mu": _1, "push": _V},
-            "collapse": {"tol": _1, "v_lo": _V, "v_hi": _V, "max_deviation": _1},
-            "t_end": GRAIN_TIME,
-            "dt": GRAIN_TIME,
-        },
+        "units": copy.deepcopy(FRICTION_UNITS),
     }
+
+
+def _cmd_friction(args: argparse.Namespace) -> int:
+    """``granflow grain friction``: the seed's fig. 4a, and do the transients collapse?
+
+    Check the options, compute the steady curve, the transients and their collapse onto
+    it, write (CSV, plot), then print (JSON, or the verdict on stderr). Exit 1 if the
+    transients do not collapse.
+    """
+    from core_grain.friction import collapse
+
+    mus = _floats(args.mus, "--mus")
+    pushes = _floats(args.pushes, "--pushes")
+    curve = friction_steady_curve(args)
+    runs = friction_transients(args, mus, pushes)
+    coll = collapse(runs, curve, tol=args.tol)
+    if args.csv:
+        write_friction_csv(args.csv, curve, runs)
+    if args.plot:
+        plot_friction(args, curve, runs, coll)
     if args.json:
-        emit_json(out, args.pretty)
+        emit_json(friction_json(curve, runs, coll, args), args.pretty)
     elif not args.quiet:
         print(coll.message, file=sys.stderr)
     return 0 if coll.status == "converged" else 1
