@@ -480,6 +480,164 @@ def check_format(case: Case, fig_format: str) -> bool:
     return True
 
 
+def prepare_outdir(outdir: str | Path) -> tuple[Path, set[str]]:
+    """Create the output folder; return it and the files its previous run recorded."""
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    return out, _previous_files(out)
+
+
+def record_header(
+    case: Case,
+    params: Mapping[str, Any],
+    fast: bool,
+    source: str | None,
+    fig_format: str,
+    started: str,
+) -> dict[str, Any]:
+    """The part of run.json known before the run: the inputs and the environment."""
+    return {
+        "case": case.name,
+        "case_dir": str(case.path),
+        "source": source or str(case.path / CASE_FILE),
+        "fast": fast,
+        "figure_format": fig_format,
+        "parameters": echo(dict(params)),
+        # mirrors the record: the parameters' units under "parameters" (docs/cli.md)
+        "units": {
+            "parameters": {k: p.unit for k, p in case.parameters.items()},
+            "wall_time_s": "s",
+            "compute_time_s": "s",
+            "cpu_time_s": "s",
+        },
+        "granflow_version": _version(),
+        "git": _git_revision(case.path),
+        "python": platform.python_version(),
+        "started_utc": started,
+    }
+
+
+def call_run(
+    case: Case, params: Mapping[str, Any], fast: bool, progress: Progress | None = None
+) -> Any:
+    """The case's computation: ``run(quick=fast)`` (legacy) or ``run(params, fast, ...)``.
+
+    ``progress`` is passed only to a ``run`` that takes a ``progress`` argument.
+    """
+    mod = case.module
+    if case.legacy:
+        return mod.run(quick=fast)
+    kwargs = {}
+    if progress is not None and "progress" in inspect.signature(mod.run).parameters:
+        kwargs["progress"] = progress
+    return mod.run(dict(params), fast, **kwargs)
+
+
+def physics_check(mod: ModuleType, result: Any) -> tuple[str, str | None]:
+    """Run the case's ``check``: ("passed", None) or ("failed: ...", the run's message)."""
+    try:
+        mod.check(result)
+    except AssertionError as exc:
+        check = f"failed: {exc}" if str(exc) else "failed"
+        return check, f"physics check failed: {exc}"
+    return "passed", None
+
+
+def write_files(case: Case, result: Any, out: Path, write_kwargs: Mapping[str, Any]) -> list[Path]:
+    """The case's files: its ``write(result, out)``, or a legacy ``plot`` saved as NAME.png."""
+    mod = case.module
+    if hasattr(mod, "write"):
+        return [Path(p) for p in mod.write(result, out, **write_kwargs)]
+    if hasattr(mod, "plot"):
+        import matplotlib.pyplot as plt
+
+        fig = mod.plot(result)
+        path = out / f"{case.name}.png"
+        fig.savefig(path, dpi=150)
+        plt.close(fig)
+        return [path]
+    return []
+
+
+@dataclass
+class _Outcome:
+    """What a run produced, filled in step by step: a failure keeps what came before it."""
+
+    status: str = "ok"
+    message: str = ""
+    check: str = "not run"
+    result: Any = None
+    files: list[Path] = field(default_factory=list)
+    report: dict[str, Any] = field(default_factory=dict)
+    compute_time: float = 0.0  # s, from t0 to the end of run() (or to the failure)
+
+
+def _run_steps(
+    case: Case,
+    params: Mapping[str, Any],
+    fast: bool,
+    out: Path,
+    progress: Progress | None,
+    write_kwargs: Mapping[str, Any],
+    t0: float,
+) -> _Outcome:
+    """Run, check, write and report; an exception of the computation becomes "failed".
+
+    A ValueError (bad parameters) and KeyboardInterrupt propagate: nothing is recorded.
+    """
+    o = _Outcome()
+    mod = case.module
+    try:
+        o.result = call_run(case, params, fast, progress)
+        o.compute_time = time.perf_counter() - t0
+        o.check, failure = physics_check(mod, o.result)
+        if failure is not None:
+            o.status, o.message = "check-failed", failure
+        o.files = write_files(case, o.result, out, write_kwargs)
+        o.report = mod.report(o.result) if hasattr(mod, "report") else {}
+    except (ValueError, KeyboardInterrupt):
+        raise
+    except Exception as exc:  # the computation failed: record it, then report exit 1
+        o.status, o.message = "failed", f"{type(exc).__name__}: {exc}"
+        o.compute_time = time.perf_counter() - t0  # o.report stays {}: report() is last
+    return o
+
+
+def record_outcome(o: _Outcome, wall: float, cpu: float) -> dict[str, Any]:
+    """The part of run.json known after the run: status, check, timings, solvers, files."""
+    return {
+        "status": o.status,
+        "message": o.message or "ran and passed its physics check",
+        "check": o.check,
+        "wall_time_s": round(wall, 3),
+        "compute_time_s": round(o.compute_time, 3),
+        "cpu_time_s": round(cpu, 3),  # wall >> cpu: a busy machine
+        "solvers": o.report.get("solvers", []),
+        "results": o.report.get("results", {}),
+        "files": [p.name for p in o.files],
+    }
+
+
+def remove_previous_files(out: Path, previous: set[str], written: Sequence[Path]) -> list[str]:
+    """Delete the previous run's files that this run did not write again; return their names.
+
+    A rerun into the same folder replaces the previous run: its files that this run did
+    not write again (other figure formats, other outputs) go, so that every file in the
+    folder belongs to this run.json; files the runner did not write are left alone.
+    """
+    stale = sorted(previous - {p.name for p in written} - {"run.json"})
+    for name in stale:
+        (out / name).unlink(missing_ok=True)
+    return stale
+
+
+def write_record(out: Path, record: Mapping[str, Any]) -> Path:
+    """Write ``out/run.json`` (indented, no inf or NaN); return its path."""
+    run_json = out / "run.json"
+    run_json.write_text(json.dumps(json_safe(record), indent=2, allow_nan=False) + "\n")
+    return run_json
+
+
 def run_case(
     case: Case,
     params: Mapping[str, Any],
@@ -500,99 +658,26 @@ def run_case(
         With status "ok", "check-failed" or "failed". Bad parameters raise ValueError
         before anything runs.
     """
-    mod = case.module
     write_kwargs = {"fmt": fig_format} if check_format(case, fig_format) else {}
-    out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
-    previous = _previous_files(out)
+    out, previous = prepare_outdir(outdir)
     started = datetime.now(UTC).isoformat(timespec="seconds")
     t0, cpu0 = time.perf_counter(), time.process_time()
-    record: dict[str, Any] = {
-        "case": case.name,
-        "case_dir": str(case.path),
-        "source": source or str(case.path / CASE_FILE),
-        "fast": fast,
-        "figure_format": fig_format,
-        "parameters": echo(dict(params)),
-        # mirrors the record: the parameters' units under "parameters" (docs/cli.md)
-        "units": {
-            "parameters": {k: p.unit for k, p in case.parameters.items()},
-            "wall_time_s": "s",
-            "compute_time_s": "s",
-            "cpu_time_s": "s",
-        },
-        "granflow_version": _version(),
-        "git": _git_revision(case.path),
-        "python": platform.python_version(),
-        "started_utc": started,
-    }
-    files: list[Path] = []
-    status, message, check = "ok", "", "not run"
-    result = None
-    try:
-        if case.legacy:
-            result = mod.run(quick=fast)
-        else:
-            kwargs = {}
-            if progress is not None and "progress" in inspect.signature(mod.run).parameters:
-                kwargs["progress"] = progress
-            result = mod.run(dict(params), fast, **kwargs)
-        t_run = time.perf_counter() - t0
-        try:
-            mod.check(result)
-            check = "passed"
-        except AssertionError as exc:
-            check = f"failed: {exc}" if str(exc) else "failed"
-            status, message = "check-failed", f"physics check failed: {exc}"
-        if hasattr(mod, "write"):
-            files = [Path(p) for p in mod.write(result, out, **write_kwargs)]
-        elif hasattr(mod, "plot"):
-            import matplotlib.pyplot as plt
-
-            fig = mod.plot(result)
-            path = out / f"{case.name}.png"
-            fig.savefig(path, dpi=150)
-            plt.close(fig)
-            files = [path]
-        report = mod.report(result) if hasattr(mod, "report") else {}
-    except (ValueError, KeyboardInterrupt):
-        raise
-    except Exception as exc:  # the computation failed: record it, then report exit 1
-        status, message = "failed", f"{type(exc).__name__}: {exc}"
-        t_run = time.perf_counter() - t0
-        report = {}
+    record = record_header(case, params, fast, source, fig_format, started)
+    o = _run_steps(case, params, fast, out, progress, write_kwargs, t0)
     wall = time.perf_counter() - t0
-    record.update(
-        {
-            "status": status,
-            "message": message or "ran and passed its physics check",
-            "check": check,
-            "wall_time_s": round(wall, 3),
-            "compute_time_s": round(t_run, 3),
-            "cpu_time_s": round(time.process_time() - cpu0, 3),  # wall >> cpu: a busy machine
-            "solvers": report.get("solvers", []),
-            "results": report.get("results", {}),
-            "files": [p.name for p in files],
-        }
-    )
-    # a rerun into the same folder replaces the previous run: its files that this run did
-    # not write again (other figure formats, other outputs) go, so that every file in the
-    # folder belongs to this run.json; files the runner did not write are left alone
-    stale = sorted(previous - {p.name for p in files} - {"run.json"})
-    for name in stale:
-        (out / name).unlink(missing_ok=True)
-    record["removed_from_previous_run"] = stale
-    run_json = out / "run.json"
-    run_json.write_text(json.dumps(json_safe(record), indent=2, allow_nan=False) + "\n")
+    record.update(record_outcome(o, wall, time.process_time() - cpu0))
+    record["removed_from_previous_run"] = remove_previous_files(out, previous, o.files)
+    run_json = write_record(out, record)
+    files = (*o.files, run_json)
     return CaseRun(
         case.name,
         out,
-        (*files, run_json),
+        files,
         dict(params),
         fast,
-        status,
+        o.status,
         record["message"],
         wall,
         record,
-        result,
+        o.result,
     )
