@@ -12,6 +12,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 RUN_ALL = ROOT / "benchmarks" / "run_all.py"
 
@@ -26,6 +28,7 @@ def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.tour  # about a minute: every benchmark at smoke-test size
 def test_run_all_quick_measures_every_benchmark_and_renders_every_section(tmp_path):
     results, out = tmp_path / "results", tmp_path / "B.md"
     res = _run("--quick", "--results", str(results), "--out", str(out), cwd=tmp_path)

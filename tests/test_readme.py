@@ -24,6 +24,9 @@ from pathlib import Path
 
 import pytest
 
+# minutes of work (every case the tour quotes, at full resolution): a tier of its own
+pytestmark = pytest.mark.tour
+
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
 BIN = Path(sys.executable).parent
