@@ -130,6 +130,7 @@ class PeriodicOrbit:
     status: str  # "converged" | "failed"
     message: str
     tol: float
+    leading: complex = complex(math.nan, math.nan)  # Floquet multiplier of largest modulus
 
 
 def _jacobian(p: GrainParams, zf: np.ndarray, h: float = 1e-6) -> np.ndarray:
@@ -206,11 +207,13 @@ def find_orbit(
         )
     v, phi = p.lam / img.period, float(packing_fraction(img.y_mean, p.lam))
     message = "fixed point of the return map"
-    mult = math.nan
+    mult, lead = math.nan, complex(math.nan, math.nan)
     if stability:
         jac = _jacobian(p, zf)
         if np.all(np.isfinite(jac)):
-            mult = float(np.max(np.abs(np.linalg.eigvals(jac))))
+            eig = np.linalg.eigvals(jac)
+            lead = complex(eig[np.argmax(np.abs(eig))])
+            mult = abs(lead)
         else:
             message += "; stability undetermined (map undefined next to the orbit)"
     return PeriodicOrbit(
@@ -226,6 +229,7 @@ def find_orbit(
         "converged",
         message,
         tol,
+        lead,
     )
 
 
@@ -473,7 +477,7 @@ def liquid_state(
     )
 
 
-def _start_from_state(p: GrainParams, full: np.ndarray) -> tuple[float, float, float, float, float]:
+def start_from_state(p: GrainParams, full: np.ndarray) -> tuple[float, float, float, float, float]:
     """Cartesian start (x, y, vx, vy, omega) from a post-collision state on grain 0."""
     th = min(max(float(full[0]), -p.theta_h), p.theta_h)
     (urx, ury), (utx, uty) = unit_vectors(th)

@@ -9,9 +9,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from core_grain.liquid_search import find_liquid
 from core_grain.orbits import PeriodicOrbit, branch4, equilibria
 from core_grain.params import GrainParams
-from core_grain.transition_points import Transitions, liquid_branch, transitions
+from core_grain.transition_points import Transitions, liquid_branch, stable_end, transitions
 
 
 def branches(p: GrainParams, mus: Iterable[float], tol: float = 1e-10) -> list[PeriodicOrbit]:
@@ -87,26 +88,57 @@ def transition_sweep(
     return transitions_many([replace(base, **{name: float(v)}) for v in values], progress, workers)
 
 
-def triple_point(
-    base: GrainParams, e_lo: float = 0.0, e_hi: float = 0.99, tol: float = 5e-3
-) -> tuple[float, str]:
-    """Restitution e* above which no liquid state exists (mu_inf <= mu_d), by bisection.
+def liquid_window(
+    p: GrainParams, seeds: Iterable[tuple[float, np.ndarray]] = (), tol_mu: float = 1e-7
+) -> tuple[float, float, str, PeriodicOrbit | None]:
+    """(lowest stable mu found, mu_p1, how the orbit ends, the orbit found), or NaNs.
 
-    Returns (e*, message). e_lo must have a liquid branch.
+    The orbit is looked for from ``seeds`` (continuation from a neighbour) and from the
+    summit start (:func:`core_grain.liquid_search.find_liquid`); the pushes are left out
+    because near the triple point the window is far narrower than their grid in mu.
     """
+    found = find_liquid(p, ("seed", "summit"), seeds)
+    if found.orbit is None:
+        return math.nan, math.nan, "none", None
+    top, kind = stable_end(p, found.orbit, tol_mu)
+    return found.orbit.mu, top.mu, kind, found.orbit
 
-    def has_liquid(e: float) -> bool:
-        t = transitions(replace(base, e=e), tol_mu=1e-4, n_fit=4)
-        return t.status == "converged" and t.mu_inf > t.mu_d
 
-    if not has_liquid(e_lo):
-        return math.nan, f"no liquid branch at e={e_lo}"
-    if has_liquid(e_hi):
-        return math.nan, f"liquid branch still present at e={e_hi}"
+def triple_point(
+    base: GrainParams, e_lo: float = 0.0, e_hi: float = 0.99, tol: float = 1e-3
+) -> tuple[float, str]:
+    """Restitution e* where the stable liquid state's domain of existence disappears.
+
+    Bisection in e on the existence of a stable period-one orbit (:func:`liquid_window`,
+    starts: summit and continuation of the orbit at the last e that has one), to ``tol``
+    in e. Returns (e*, message); the message gives the bracket and the width of the
+    window in mu at its lower end. Windows narrower than 1e-7 in mu are not resolved
+    (the summit start tries mu_homoclinic + 1e-7 first), so e* is a lower bound within
+    that resolution. e_lo must have a liquid state and e_hi none.
+    """
+    seeds: list[tuple[float, np.ndarray]] = []
+
+    def has_liquid(e: float) -> tuple[bool, float]:
+        q = replace(base, e=e)
+        mu_lo, mu_p1, _kind, orb = liquid_window(q, seeds)
+        if orb is not None:
+            seeds[:] = [(orb.mu, orb.z)]
+            return True, mu_p1 - mu_lo
+        return False, math.nan
+
+    ok_lo, width = has_liquid(e_lo)
+    if not ok_lo:
+        return math.nan, f"no liquid state at e={e_lo}"
+    if has_liquid(e_hi)[0]:
+        return math.nan, f"liquid state still present at e={e_hi}"
     while e_hi - e_lo > tol:
         mid = 0.5 * (e_lo + e_hi)
-        if has_liquid(mid):
-            e_lo = mid
+        ok, w = has_liquid(mid)
+        if ok:
+            e_lo, width = mid, w
         else:
             e_hi = mid
-    return 0.5 * (e_lo + e_hi), f"bisection in e to {tol}"
+    return 0.5 * (e_lo + e_hi), (
+        f"bisection in e to {tol:g}: a stable liquid orbit at e={e_lo:.6g} (stable over "
+        f"{width:.3g} in mu above the first one found), none at e={e_hi:.6g}"
+    )

@@ -1,33 +1,50 @@
-r"""Transitions of the single grain: mu_s, mu_d, mu_inf, I_d, dmu, I_inf, triple point.
+r"""Transitions of the single grain: mu_s, mu_d, mu_p1, mu_inf, I_d, dmu, I_inf.
 
 Definitions (Andreotti 2007, EPL 79, 34001, figs. 2-3):
 
 * mu_s = tan(theta_h): a grain at rest in a hollow leaves it above mu_s;
 * mu_d: lower end of the liquid branch 3, the infimum of mu at which the period-one
   rolling orbit exists (its period diverges logarithmically there, eq. (3));
-* mu_inf: upper end of the liquid branch, the supremum of mu at which a bounded
-  steady state is reached from the liquid state (periodic or not);
-* I_inf: mean velocity of that state at mu_inf;
+* mu_p1: upper end of the *stable* period-one orbit, found by continuation; how it
+  ends is classified from its leading Floquet multiplier (``p1_end``): "fold" (a saddle
+  node, multiplier -> +1), "period-doubling" (-> -1), "torus" (a complex pair on the unit
+  circle) or "non-smooth" (the orbit stops being an orbit with |multiplier| < 0.99 at
+  1e-11 from its end, a grazing or border-collision end);
+* mu_inf: upper end of the liquid state, the supremum of mu at which the motion
+  reached from the liquid state stays bounded (periodic or not) over ``n_grains_inf``
+  grains. It equals mu_p1 where the orbit ends in a fold, and lies above it where a
+  period-doubling cascade leaves a bounded chaotic band;
+* I_inf: mean velocity at mu_inf: that of the orbit at the fold itself when bounded
+  motion ends with the period-one orbit, else the batch mean of the last bounded run;
 * I_d and dmu: parameters of eq. (3), v = I_d / ln(dmu / (mu - mu_d)), fitted to the
-  computed liquid branch over mu_d < mu <= mu_d + fit_fraction (mu_inf - mu_d)
+  stable period-one branch over mu_d < mu <= mu_d + fit_fraction (mu_p1 - mu_d)
   (default: the lower half), with mu_d fixed;
-* triple point e*: the restitution above which mu_inf <= mu_d (no liquid state).
+* triple point e*: the restitution above which the stable liquid state has no domain
+  of existence (:func:`core_grain.sweeps.triple_point`).
 
-Both ends are located by bisection on the existence of the state, to ``tol_mu``.
+The liquid state is looked for from several starts (:mod:`core_grain.liquid_search`):
+"no-liquid" means that every start failed. mu_d is bisected on the existence of the
+orbit, mu_p1 on its stability, mu_inf on bounded motion, each to its stated tolerance.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
 from scipy.optimize import curve_fit
 
-from core_grain.orbits import PeriodicOrbit, find_orbit, liquid_state
+from core_grain.liquid_search import STARTS, find_liquid
+from core_grain.orbits import PeriodicOrbit, find_orbit, liquid_state, start_from_state
 from core_grain.params import GrainParams
 
-_N_INF = 200  # grains per forward run when bisecting mu_inf
+N_GRAINS_INF = 2000
+"""Grains per forward run when bisecting mu_inf (see docs/core_grain.md: run length)."""
+
+_N_BRACKET = 200  # grains per run while bracketing mu_inf
+_JUMP = 0.05  # largest distance of a continued orbit from its prediction (rad, d sqrt(Pd/m))
 
 
 @dataclass(frozen=True)
@@ -53,6 +70,13 @@ class Transitions:
     tol_mu: float
     status: str  # "converged" | "no-liquid" | "failed"
     message: str
+    mu_p1: float = math.nan  # upper end of the stable period-one orbit
+    I_p1: float = math.nan  # its mean velocity there
+    p1_end: str = ""  # "fold" | "period-doubling" | "torus" | "non-smooth"
+    p1_multiplier: float = math.nan  # leading multiplier at mu_p1 (modulus if complex)
+    start: str = ""  # which start found the liquid orbit ("seed", "push", "summit", "none")
+    starts_tried: tuple[str, ...] = ()
+    n_grains_inf: int = N_GRAINS_INF
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -75,18 +99,22 @@ def _failed(mu: float, why: str) -> PeriodicOrbit:
     )
 
 
-def liquid_branch(p: GrainParams, mus: np.ndarray) -> list[PeriodicOrbit]:
+def liquid_branch(
+    p: GrainParams, mus: np.ndarray, start: PeriodicOrbit | None = None
+) -> list[PeriodicOrbit]:
     """Branch 3 over ``mus`` by natural continuation (last orbit found as the guess).
 
-    Where continuation fails, a forward run from a push looks for the liquid state;
-    once such a run ends trapped (solid) with mu decreasing, lower mu are not run
-    forward again (continuation is still tried). Points where no stable period-one
-    orbit exists come back with status "failed" and the reason.
+    The first guess is ``start`` (a stable orbit, e.g. from
+    :func:`core_grain.liquid_search.find_liquid`) if given. Where continuation fails, a
+    forward run from a push looks for the liquid state; once such a run ends trapped
+    (solid) with mu decreasing, lower mu are not run forward again (continuation is
+    still tried). Points where no stable period-one orbit exists come back with status
+    "failed" and the reason.
     """
     out: list[PeriodicOrbit] = []
     mus = np.asarray(mus, dtype=float)
     descending = len(mus) < 2 or mus[0] >= mus[-1]
-    guess, solid_seen = None, False
+    guess, solid_seen = (None if start is None else start.z), False
     for mu in mus:
         q = p.with_mu(float(mu))
         orb = find_orbit(q, guess, branch=3) if guess is not None else None
@@ -106,9 +134,15 @@ def liquid_branch(p: GrainParams, mus: np.ndarray) -> list[PeriodicOrbit]:
     return out
 
 
-def find_mu_d(p: GrainParams, mu_hi: float, guess: np.ndarray, tol_mu: float = 1e-6) -> float:
-    """Bisect the lower end of branch 3 from a point ``mu_hi`` where it exists."""
-    lo, hi, z_hi = 0.0, mu_hi, guess
+def bisect_mu_d(
+    p: GrainParams, mu_hi: float, guess: np.ndarray, tol_mu: float = 1e-6
+) -> tuple[float, np.ndarray]:
+    """Lower end of branch 3, bisected from ``mu_hi`` where the orbit exists.
+
+    Returns (mu_d to ``tol_mu`` from above, the orbit's state there). The orbit is
+    followed by Newton at any stability: mu_d is the end of its existence.
+    """
+    lo, hi, z_hi = 0.0, mu_hi, np.asarray(guess, dtype=float)
     while hi - lo > tol_mu:
         mid = 0.5 * (lo + hi)
         orb = find_orbit(p.with_mu(mid), z_hi, branch=3, stability=False)
@@ -116,42 +150,106 @@ def find_mu_d(p: GrainParams, mu_hi: float, guess: np.ndarray, tol_mu: float = 1
             hi, z_hi = mid, orb.z
         else:
             lo = mid
-    return hi
+    return hi, z_hi
+
+
+def find_mu_d(p: GrainParams, mu_hi: float, guess: np.ndarray, tol_mu: float = 1e-6) -> float:
+    """Bisect the lower end of branch 3 from a point ``mu_hi`` where it exists."""
+    return bisect_mu_d(p, mu_hi, guess, tol_mu)[0]
+
+
+def stable_end(
+    p: GrainParams,
+    orbit: PeriodicOrbit,
+    tol_mu: float = 1e-6,
+    max_step: float = 0.01,
+    path: list[PeriodicOrbit] | None = None,
+) -> tuple[PeriodicOrbit, str]:
+    """Upper end mu_p1 of the stable period-one orbit, by continuation from ``orbit``.
+
+    The step in mu doubles (up to ``max_step``) while the continued orbit is stable and
+    stays on the branch, and halves when it does not, down to ``tol_mu`` (down to 1e-11
+    while the leading multiplier is still inside |m| < 0.99, so that a fold or a flip in
+    a narrow window is not taken for a non-smooth end). A step stays on the branch when
+    the new orbit is within ``_JUMP`` of the secant prediction (several period-one orbits
+    coexist at high e; Newton must not hop from one to another). Every accepted orbit is
+    appended to ``path`` if given. Returns (last stable orbit, how it ends: see the
+    module docstring).
+    """
+    last, prev, step = orbit, None, min(1e-3, max_step)
+    while step >= tol_mu or (step >= 1e-11 and end_kind(last.leading) == "non-smooth"):
+        guess = last.z
+        if prev is not None:  # secant predictor along the branch
+            guess = last.z + (last.z - prev.z) * step / (last.mu - prev.mu)
+        o = find_orbit(p.with_mu(last.mu + step), guess, branch=3)
+        if (
+            o.status == "converged"
+            and o.stable
+            and o.v > 0.0
+            and float(np.max(np.abs(o.z - guess))) < _JUMP
+        ):
+            prev, last, step = last, o, min(2.0 * step, max_step)
+            if path is not None:
+                path.append(o)
+        else:
+            step *= 0.5
+    return last, end_kind(last.leading)
+
+
+def end_kind(leading: complex) -> str:
+    """How a stable orbit whose leading Floquet multiplier is ``leading`` ends."""
+    if not (math.isfinite(leading.real) and math.isfinite(leading.imag)):
+        return "non-smooth"
+    if abs(leading) < 0.99:
+        return "non-smooth"
+    if abs(leading.imag) > 1e-3 * abs(leading):
+        return "torus"
+    return "fold" if leading.real > 0.0 else "period-doubling"
 
 
 def find_mu_inf(
-    p: GrainParams, mu_lo: float, start_state: np.ndarray, tol_mu: float = 1e-4
+    p: GrainParams,
+    mu_lo: float,
+    start_state: np.ndarray,
+    tol_mu: float = 1e-4,
+    n_grains: int = N_GRAINS_INF,
+    first_step: float = 1e-3,
 ) -> tuple[float, float, float]:
-    """Bisect the upper end of the liquid state from ``mu_lo`` where it exists.
+    """Bisect the upper end of bounded motion from ``mu_lo`` where the liquid state exists.
 
-    Returns (mu_inf, I_inf, standard error of I_inf). A mu is liquid if a forward run
-    started from the liquid state at the last liquid mu stays bounded. Near mu_inf the
-    state is often irregular: each run covers _N_INF grains, and I_inf is the mean
-    velocity of the last liquid run with its batch-mean standard error.
+    Returns (mu_inf, mean velocity there, its standard error). A trial mu is liquid if a
+    forward run of ``n_grains`` grains, started from the liquid state at the last liquid
+    mu, neither escapes (gas) nor traps (solid). The first trial is ``mu_lo +
+    first_step``; the step grows by 1.5 until the state is lost, then bisection to
+    ``tol_mu``. The result converges from above as the run length grows (a transient
+    near a fold or a crisis lasts longer the closer mu is to it).
     """
-    from core_grain.orbits import _start_from_state
+    lo, v_lo, e_lo = mu_lo, math.nan, math.nan
+    state, step = start_state, first_step
 
-    lo, hi = mu_lo, 10.0
-    v_lo, e_lo = math.nan, math.nan
-    state = start_state
-    # bracket: grow the step until the liquid state is lost
-    step = 0.05
+    def bounded(mu: float, n: int, state: np.ndarray):
+        st = liquid_state(p.with_mu(mu), n_grains=n, start=start_from_state(p, state))
+        return st.kind not in ("gas", "unresolved", "solid"), st
+
+    # bracket with short runs: a mu whose motion is lost within them is lost for n_grains
+    short, probe = min(n_grains, _N_BRACKET), state
     while True:
         trial = min(lo + step, 10.0)
-        st = liquid_state(p.with_mu(trial), n_grains=_N_INF, start=_start_from_state(p, state))
-        if st.kind in ("gas", "unresolved", "solid") or trial >= 10.0:
+        ok, st = bounded(trial, short, probe)
+        if not ok or trial >= 10.0:
             hi = trial
             break
-        lo, v_lo, e_lo = trial, st.v, st.v_err
-        state = st.states[-1]
+        lo, probe = trial, st.states[-1]
         step *= 1.5
+    # bisect with the full run length from the last mu known bounded over n_grains
+    lo = mu_lo
     while hi - lo > tol_mu:
         mid = 0.5 * (lo + hi)
-        st = liquid_state(p.with_mu(mid), n_grains=_N_INF, start=_start_from_state(p, state))
-        if st.kind in ("gas", "unresolved", "solid"):
-            hi = mid
-        else:
+        ok, st = bounded(mid, n_grains, state)
+        if ok:
             lo, v_lo, e_lo, state = mid, st.v, st.v_err, st.states[-1]
+        else:
+            hi = mid
     return lo, v_lo, e_lo
 
 
@@ -168,16 +266,15 @@ def fit_eq3(
     x = mus - mu_d
     # linear start: 1/v = (ln dmu - ln x) / I_d
     a, b = np.polyfit(-np.log(x), 1.0 / vs, 1)
-    i_d0 = 1.0 / a
-    dmu0 = math.exp(b * i_d0)
-    dmu0 = max(dmu0, 1.01 * float(np.max(x)))
+    lo_dmu = 1.0001 * float(np.max(x))
+    # the linear start is only a start: clip it into the bounds of the fit
+    i_d0 = min(max(1.0 / a, 1e-5), 99.0) if a > 0.0 else 1.0
+    dmu0 = min(max(math.exp(min(b * i_d0, 6.0)), 1.01 * float(np.max(x))), 999.0)
 
     def model(m, i_d, dmu):
         return i_d / np.log(dmu / (m - mu_d))
 
-    popt, pcov = curve_fit(
-        model, mus, vs, p0=[i_d0, dmu0], bounds=([1e-6, 1.0001 * float(np.max(x))], [100.0, 1e3])
-    )
+    popt, pcov = curve_fit(model, mus, vs, p0=[i_d0, dmu0], bounds=([1e-6, lo_dmu], [100.0, 1e3]))
     res = model(mus, *popt) - vs
     err = np.sqrt(np.diag(pcov))
     return (
@@ -189,63 +286,113 @@ def fit_eq3(
     )
 
 
+def _no_liquid(base: dict, tol_mu: float, found) -> Transitions:
+    nan = math.nan
+    return Transitions(
+        **base,
+        mu_d=nan,
+        mu_inf=nan,
+        I_d=nan,
+        dmu=nan,
+        I_inf=nan,
+        I_inf_err=nan,
+        I_d_err=nan,
+        dmu_err=nan,
+        fit_range=(nan, nan),
+        fit_points=0,
+        fit_rms=nan,
+        tol_mu=tol_mu,
+        status="no-liquid",
+        message="no stable liquid orbit from any start: " + "; ".join(found.tried),
+        start="none",
+        starts_tried=found.tried,
+    )
+
+
 def transitions(
-    p: GrainParams, tol_mu: float = 1e-6, fit_fraction: float = 0.5, n_fit: int = 12
+    p: GrainParams,
+    tol_mu: float = 1e-6,
+    fit_fraction: float = 0.5,
+    n_fit: int = 12,
+    *,
+    starts: Sequence[str] = STARTS,
+    seeds: Iterable[tuple[float, np.ndarray]] = (),
+    n_grains_inf: int = N_GRAINS_INF,
 ) -> Transitions:
-    """All transition points for the parameters of ``p`` (its mu is ignored)."""
+    """All transition points for the parameters of ``p`` (its mu is ignored).
+
+    The liquid orbit is looked for from ``starts`` (an ordering of "seed", "push",
+    "summit"; ``seeds`` are (mu, state) pairs of stable orbits at neighbouring
+    parameters, see :func:`core_grain.liquid_search.find_liquid`). The status is
+    "no-liquid" only when every start failed. From the orbit found, mu_d is bisected on
+    the orbit's existence (to ``tol_mu``), mu_p1 on its stability (to ``tol_mu``),
+    mu_inf on bounded motion over ``n_grains_inf`` grains (to max(tol_mu, 1e-4)).
+    Which start found the orbit is in ``start``, every start tried in ``starts_tried``.
+
+    Raises
+    ------
+    ValueError
+        For fit_fraction outside (0, 1], tol_mu outside [1e-10, 0.1], n_fit below 3,
+        n_grains_inf outside [20, 1e6] or unknown starts.
+    """
     if not 0.0 < fit_fraction <= 1.0:
         msg = f"fit_fraction={fit_fraction} is out of range: fit_fraction must lie in (0, 1]"
         raise ValueError(msg)
+    if not (math.isfinite(tol_mu) and 1e-10 <= tol_mu <= 0.1):
+        msg = f"tol_mu={tol_mu} is out of range: tol_mu must lie in [1e-10, 0.1]"
+        raise ValueError(msg)
+    if not (isinstance(n_fit, int | np.integer) and 3 <= n_fit <= 1000):
+        msg = f"n_fit={n_fit!r} is out of range: n_fit must be an integer in [3, 1000]"
+        raise ValueError(msg)
+    if not (isinstance(n_grains_inf, int | np.integer) and 20 <= n_grains_inf <= 1_000_000):
+        msg = f"n_grains_inf={n_grains_inf!r} is out of range: must be an integer in [20, 1e6]"
+        raise ValueError(msg)
     base = dict(e=p.e, f=p.f, j=p.j, lam=p.lam, mu_s=p.mu_s)
-    # find one liquid point by scanning up from below mu_s
-    found = None
-    for mu in np.linspace(0.05, 1.0, 20) * p.mu_s * 1.2:
-        q = p.with_mu(float(mu))
-        st = liquid_state(q, n_grains=60)
-        if st.orbit is not None and st.orbit.stable:
-            found = st
-            break
-    if found is None:
-        return Transitions(
-            **base,
-            mu_d=math.nan,
-            mu_inf=math.nan,
-            I_d=math.nan,
-            dmu=math.nan,
-            I_inf=math.nan,
-            I_inf_err=math.nan,
-            I_d_err=math.nan,
-            dmu_err=math.nan,
-            fit_range=(math.nan, math.nan),
-            fit_points=0,
-            fit_rms=math.nan,
-            tol_mu=tol_mu,
-            status="no-liquid",
-            message="no stable liquid orbit found for mu in (0, 1.2 mu_s]",
-        )
-    mu_d = find_mu_d(p, found.mu, found.orbit.z, tol_mu)
-    mu_inf, i_inf, i_inf_err = find_mu_inf(p, found.mu, found.states[-1], max(tol_mu, 1e-4))
-    hi = mu_d + fit_fraction * (mu_inf - mu_d)
+    found = find_liquid(p, starts, seeds)
+    if found.orbit is None:
+        return _no_liquid(base, tol_mu, found)
+    orb = found.orbit
+    mu_d, z_d = bisect_mu_d(p, orb.mu, orb.z, tol_mu)
+    # the stable window starts at mu_d (the orbit is stable next to it): continue the
+    # stability from there, whatever start found the orbit, so all starts meet one end
+    low = find_orbit(p.with_mu(mu_d), z_d, branch=3)
+    top, p1_end = stable_end(p, low if low.status == "converged" and low.stable else orb, tol_mu)
+    tol_inf = max(tol_mu, 1e-4)
+    mu_inf, i_inf, i_inf_err = find_mu_inf(p, top.mu, top.z, tol_inf, n_grains_inf)
+    if mu_inf - top.mu <= 2.0 * tol_inf:  # bounded motion ends with the orbit (a fold)
+        mu_inf, i_inf, i_inf_err = top.mu, top.v, 0.0
+    extra = dict(
+        mu_p1=top.mu,
+        I_p1=top.v,
+        p1_end=p1_end,
+        p1_multiplier=float(top.leading.real if p1_end != "torus" else abs(top.leading)),
+        start=found.start,
+        starts_tried=found.tried,
+        n_grains_inf=int(n_grains_inf),
+    )
+    hi = mu_d + fit_fraction * (top.mu - mu_d)
     mus = mu_d + (hi - mu_d) * np.linspace(0.02, 1.0, n_fit) ** 2
-    branch = liquid_branch(p, mus[::-1])[::-1]
+    branch = liquid_branch(p, mus[::-1], start=top)[::-1]
     ok = [o for o in branch if o.status == "converged"]
     if len(ok) < 3:
+        nan = math.nan
         return Transitions(
             **base,
             mu_d=mu_d,
             mu_inf=mu_inf,
-            I_d=math.nan,
-            dmu=math.nan,
+            I_d=nan,
+            dmu=nan,
             I_inf=i_inf,
             I_inf_err=i_inf_err,
-            I_d_err=math.nan,
-            dmu_err=math.nan,
+            I_d_err=nan,
+            dmu_err=nan,
             fit_range=(mu_d, hi),
             fit_points=len(ok),
-            fit_rms=math.nan,
+            fit_rms=nan,
             tol_mu=tol_mu,
             status="failed",
             message="too few liquid orbits to fit eq. (3)",
+            **extra,
         )
     i_d, dmu, ei, ed, rms = fit_eq3(np.array([o.mu for o in ok]), np.array([o.v for o in ok]), mu_d)
     return Transitions(
@@ -263,5 +410,9 @@ def transitions(
         fit_rms=rms,
         tol_mu=tol_mu,
         status="converged",
-        message="mu_d, mu_inf by bisection; I_d, dmu by a fit of eq. (3)",
+        message=(
+            f"liquid orbit from the {found.start} start; mu_d, mu_p1 ({p1_end}), mu_inf "
+            "by bisection; I_d, dmu by a fit of eq. (3)"
+        ),
+        **extra,
     )
