@@ -12,11 +12,12 @@ and mu_d(lam) is the lower end of the liquid branch at fixed (e, f, j). The rati
 kappa = mu_d / mu_s is what the continuum thickness laws use to set mu_d(h) from
 mu_s(h) (:class:`continuum.laws.thickness`, ``kappa``).
 
-mu_d is found by scanning mu upward over (0, mu_s) for the first stable period-one
-liquid orbit reached from a push out of the hollow, then bisecting the lower end of the
-branch (:func:`core_grain.transition_points.find_mu_d`) to ``tol_mu``. At large lam the
-liquid window mu_d < mu < mu_inf is narrow and a coarse scan can miss it: such points
-come back with status "no-liquid", never a silent NaN.
+mu_d is found from the first stable period-one liquid orbit, looked for from the
+summit start (:mod:`core_grain.liquid_search`: the lower end of the branch is where a
+grain released at a summit stops reaching the next one) and, if that fails, by scanning
+mu upward over (0, mu_s) with pushes out of the hollow; the lower end of the branch is
+then bisected (:func:`core_grain.transition_points.find_mu_d`) to ``tol_mu``. A point
+where both fail comes back with status "no-liquid", never a silent NaN.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core_grain.liquid_search import find_liquid
 from core_grain.orbits import liquid_state
 from core_grain.params import J_SEED, GrainParams
 from core_grain.transition_points import find_mu_d
@@ -55,7 +57,8 @@ def mu_d_at(
 ) -> SpacingPoint:
     """mu_d for the parameters of ``p`` (its mu is ignored), with mu_s and their ratio.
 
-    The scan covers (0, mu_s] on ``n_scan`` points. With ``hint`` (a lower bound on
+    The summit start is tried first; the push scan only if it finds no stable orbit. The
+    scan covers (0, mu_s] on ``n_scan`` points. With ``hint`` (a lower bound on
     mu_d, e.g. mu_d at a smaller spacing) it first covers [hint, (hint + mu_s) / 2] on
     ``n_scan`` points, where a narrow liquid window is then resolved 2-4 times finer.
     """
@@ -66,6 +69,19 @@ def mu_d_at(
         msg = f"tol_mu={tol_mu} is out of range: tol_mu must lie in (0, 0.1)"
         raise ValueError(msg)
     mu_s = p.mu_s
+    found = find_liquid(p, ("summit",))
+    if found.orbit is not None:
+        mu_d = find_mu_d(p, found.orbit.mu, found.orbit.z, tol_mu)
+        return SpacingPoint(
+            p.lam,
+            mu_s,
+            mu_d,
+            mu_d / mu_s,
+            tol_mu,
+            "converged",
+            f"liquid orbit from the summit start, at mu = {found.orbit.mu:.7g}; lower end "
+            f"bisected to {tol_mu:g}",
+        )
     grid = np.linspace(0.02, 1.0, int(n_scan)) * mu_s
     if hint is not None and 0.0 < hint < mu_s:
         grid = np.concatenate([np.linspace(hint, 0.5 * (hint + mu_s), int(n_scan)), grid])
@@ -93,7 +109,8 @@ def mu_d_at(
         math.nan,
         tol_mu,
         "no-liquid",
-        f"no stable liquid orbit on a {n_scan}-point scan of (0, mu_s] from a push {push}",
+        f"no stable liquid orbit from the summit start ({found.tried[-1]}), nor on a "
+        f"{n_scan}-point scan of (0, mu_s] from a push {push}",
     )
 
 
