@@ -179,22 +179,26 @@ def test_transitions_fig3_physics(fast_runs):
         assert 0.1 < float(r["mu_d"]) < float(r["mu_inf"]) < mu_s
         mu_d.append(float(r["mu_d"]))
     assert mu_d[-1] <= mu_d[0]
-    # (b) f = 0.25: liquid at e = 0 and 0.4, none at 0.8 (above the triple point, seed ~0.75);
-    # mu_d hardly moves while mu_inf and I_inf fall with e
+    # (b) f = 0.25: liquid at e = 0 and 0.475, none at 0.95 (above the triple point, measured
+    # e* = 0.912; the seed reads ~0.75); mu_d hardly moves while mu_inf and I_inf fall with e
     e_rows = {float(r["e"]): r for r in rows_e}
-    assert sorted(e_rows) == [0.0, 0.4, 0.8]
-    r0, r4, r8 = (e_rows[e] for e in (0.0, 0.4, 0.8))
+    assert sorted(e_rows) == [0.0, 0.475, 0.95]
+    r0, r4, r9 = (e_rows[e] for e in (0.0, 0.475, 0.95))
     assert r0["status"] == r4["status"] == "converged"
-    assert r8["status"] == "no-liquid"
+    assert r9["status"] == "no-liquid"
     assert abs(float(r4["mu_d"]) - float(r0["mu_d"])) < 0.02
     assert float(r4["mu_inf"]) < float(r0["mu_inf"]) - 0.03
     assert float(r4["I_inf"]) < float(r0["I_inf"])
+    # how the period-one orbit ends: a fold at e = 0, a flip (then a chaotic band) at 0.475
+    assert r0["p1_end"] == "fold"
+    assert r4["p1_end"] == "period-doubling"
+    assert float(r4["mu_p1"]) < float(r4["mu_inf"])
     # the point (e = 0, f = 0.25) is shared by both sweeps: computed once, identical
     shared = [r for r in rows_f if float(r["f"]) == 0.25]
     assert shared
     assert shared[0]["mu_d"] == r0["mu_d"]
     rec = json.loads((res.outdir / "run.json").read_text())
-    assert rec["results"]["e_star_bracket"] == [0.4, 0.8]
+    assert rec["results"]["e_star_bracket"] == [0.475, 0.95]
 
 
 # --- rheology_fit (seed fig. 5a on LAMMPS data) ----------------------------------------------

@@ -113,9 +113,10 @@ def test_precomputed_curve_is_used_and_checked(law00):
 
 
 def test_no_liquid_branch_above_the_triple_point():
-    # the seed's triple point is e ~ 0.75: above it no dense steady flow, so no law
+    # the model's triple point at f = 0.25 is e* = 0.912 (the seed reads ~0.75): above it
+    # no dense steady flow, so no law
     with pytest.raises(RuntimeError, match="no steady liquid branch"):
-        exponential_law_from_grain(0.9, 0.25)
+        exponential_law_from_grain(0.95, 0.25)
 
 
 def test_kappa_grain_sets_mu_d_h_from_the_single_grain(capsys):
