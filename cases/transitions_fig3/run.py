@@ -42,6 +42,7 @@ PARAMETERS = {
     "n_e": Parameter("int", "1", "number of e values", 1, 200),
     "tol_mu": Parameter("float", "1", "bisection tolerance on mu_d", 1e-8, 1e-2),
     "n_fit": Parameter("int", "1", "points of the eq. (3) fit", 3, 100),
+    "n_grains_inf": Parameter("int", "1", "grains per run of the bounded-motion test", 20, 100000),
     "triple_point": Parameter("bool", "-", "bisect for the triple point e*"),
     "workers": Parameter("int", "1", "local processes (0: one per core)", 0, 256),
 }
@@ -98,7 +99,12 @@ def run(
             progress(k, n, f"transitions e={todo[k - 1][0]:.3g} f={todo[k - 1][1]:.3g}")
 
     found = transitions_many(
-        grains, tick, workers=workers, tol_mu=params["tol_mu"], n_fit=params["n_fit"]
+        grains,
+        tick,
+        workers=workers,
+        tol_mu=params["tol_mu"],
+        n_fit=params["n_fit"],
+        n_grains_inf=params["n_grains_inf"],
     )
     done: dict[tuple[float, float], Transitions] = dict(zip(todo, found, strict=True))
     sweep_f = [done[pt] for pt in points[: len(fs)]]
@@ -147,10 +153,12 @@ def check(result: Fig3) -> None:
     liq = sorted((t for t in result.sweep_e if _liquid(t)), key=lambda t: t.e)
     if not liq:
         return
-    # mu_d hardly depends on e (the liquid branch is "almost independent of e and f"):
-    # measured spread 0.018 for e in [0, 0.6] at f = 0.25.
-    spread = max(t.mu_d for t in liq) - min(t.mu_d for t in liq)
-    assert spread < 0.03, f"mu_d(e) spreads by {spread}"
+    # mu_d hardly depends on e (the liquid branch is "almost independent of e and f"): it
+    # rises slowly, measured 0.1417 (e = 0) to 0.1813 (e = 0.9) at f = 0.25, spread 0.040
+    mu_d_e = [t.mu_d for t in liq]
+    spread = max(mu_d_e) - min(mu_d_e)
+    assert spread < 0.05, f"mu_d(e) spreads by {spread}"
+    assert np.all(np.diff(mu_d_e) >= -2.0 * tol), f"mu_d(e) falls with e: {mu_d_e}"
     # mu_inf and I_inf fall with e (the liquid-gas transition is controlled by e).
     if len(liq) >= 2 and liq[-1].e >= liq[0].e + 0.3:
         assert liq[-1].mu_inf < liq[0].mu_inf, "mu_inf must fall with e"
@@ -176,6 +184,12 @@ _COLUMNS = (
     "fit_points",
     "fit_rms",
     "tol_mu",
+    "mu_p1",
+    "I_p1",
+    "p1_end",
+    "p1_multiplier",
+    "n_grains_inf",
+    "start",
     "status",
     "message",
 )

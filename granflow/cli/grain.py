@@ -76,7 +76,13 @@ def grain_params(args, *names: str) -> dict[str, float]:
 
 
 # the keys of core_grain's Transitions spelled in the JSON dialect (the inertial number is i)
-_TRANSITION_KEYS = {"I_d": "i_d", "I_inf": "i_inf", "I_d_err": "i_d_err", "I_inf_err": "i_inf_err"}
+_TRANSITION_KEYS = {
+    "I_d": "i_d",
+    "I_inf": "i_inf",
+    "I_d_err": "i_d_err",
+    "I_inf_err": "i_inf_err",
+    "I_p1": "i_p1",
+}
 _TRANSITION_UNITS = {
     "mu_s": DIMENSIONLESS,
     "mu_d": DIMENSIONLESS,
@@ -90,6 +96,9 @@ _TRANSITION_UNITS = {
     "fit_range": DIMENSIONLESS,
     "fit_rms": GRAIN_VELOCITY,
     "tol_mu": DIMENSIONLESS,
+    "mu_p1": DIMENSIONLESS,
+    "i_p1": GRAIN_VELOCITY,
+    "p1_multiplier": DIMENSIONLESS,
     "params": PARAMS_UNITS,
 }
 

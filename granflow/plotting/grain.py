@@ -319,7 +319,8 @@ def plot_transitions(
     r"""Seed fig. 3: (a) mu_d against f at fixed e; (b) mu_d and mu_inf against e at fixed
     f; (c) I_d and I_inf against e.
 
-    mu_d: open circles, mu_inf: filled squares, as in the seed. Points where no liquid
+    mu_d: open circles, mu_inf: filled squares, as in the seed; mu_p1, the end of the
+    stable period-one orbit (below mu_inf where a chaotic band follows it): triangles. Points where no liquid
     state was found (status "no-liquid") are marked by crosses on the e axis of (b). The
     error bars on I_d are the standard errors of the eq. (3) fit.
 
@@ -355,6 +356,16 @@ def plot_transitions(
         e = np.array([t.e for t in sweep_e])
         ax_b.plot(e, _column(sweep_e, "mu_d"), "o-", mfc="white", ms=7, lw=1, label=r"$\mu_d$")
         ax_b.plot(e, _column(sweep_e, "mu_inf"), "s-", ms=7, lw=1, label=r"$\mu_\infty$")
+        if all(hasattr(t, "mu_p1") for t in sweep_e):  # end of the stable period-one orbit
+            ax_b.plot(
+                e,
+                _column(sweep_e, "mu_p1"),
+                "^--",
+                ms=5,
+                lw=0.8,
+                mfc="white",
+                label=r"$\mu_{p1}$ (period one)",
+            )
         none = np.array([t.status == "no-liquid" for t in sweep_e])
         if np.any(none):
             ax_b.plot(e[none], np.full(none.sum(), 0.0), "x", color="0.4", ms=8, mew=1.5)
