@@ -13,7 +13,8 @@ Public API (imported lazily, so ``import core_grain`` costs nothing until a name
   :func:`equilibria`, :func:`branch4`, :func:`liquid_state`, :func:`branches`;
 * transitions (fig. 3): :func:`transitions` -> :class:`Transitions`, :func:`find_mu_d`,
   :func:`find_mu_inf`, :func:`eq3_velocity`, :func:`transition_sweep`,
-  :func:`triple_point`;
+  :func:`triple_point`; the liquid search from several starts, :func:`find_liquid` ->
+  :class:`LiquidFind`;
 * effective friction (fig. 4): :func:`steady_curve`, :func:`transients`,
   :func:`collapse`; the gas: :func:`gas_run`, :func:`gas_sweep`, :func:`fit_mu_g`;
 * line spacing (fig. 6a): :func:`spacing_sweep`, :func:`kappa_from_grain`.
@@ -43,6 +44,8 @@ _WHERE = {
     "branches": ".sweeps",
     "transition_sweep": ".sweeps",
     "triple_point": ".sweeps",
+    "find_liquid": ".liquid_search",
+    "LiquidFind": ".liquid_search",
     "transitions": ".transition_points",
     "Transitions": ".transition_points",
     "find_mu_d": ".transition_points",
