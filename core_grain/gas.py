@@ -17,17 +17,29 @@ Protocol (all in the seed's rescaled units):
   angle uniform in [-0.3, 0.3] rad from the downhill direction, no spin. Drawn with
   ``numpy.random.default_rng`` from a seed; a sweep gives every mu its own
   ``SeedSequence`` child, so a run is reproducible from (seed, mus, ensemble).
-* **One run** lasts ``n_collisions`` collisions, or ends earlier if the speed just after
-  a collision falls below ``v_exit`` (default 1, about I_inf: the grain is back in the
-  dense regime) or exceeds ``v_max`` (default 100: the grain has escaped; beyond, the
-  flights last thousands of time units and a few collisions carry the whole run).
-  Its acceleration is the time average of the coarse-grained v' over the run,
-  (v(t_b) - v(t_a)) / (t_b - t_a), with v = 1 / tau
-  (:func:`core_grain.observables.coarse_velocity`) at the first and last times whose
-  window lies inside the run.
-* **Ensemble**: mean over the M runs and its standard error std / sqrt(M). A point is
-  used in the fit of mu_g only if at least ``gas_fraction_min`` of its runs stayed
-  gaseous to the end (near and below mu_g, grains fall back into the liquid).
+* **One run** (:func:`gas_run`) ends at the first collision the grain *arrives* at with
+  a speed below ``v_exit`` (default 1, about I_inf: the grain is back in the dense
+  regime; the run is not gaseous) or above ``v_max`` (default 100: the grain has
+  escaped; beyond, the flights last thousands of time units and a few collisions carry
+  the whole run), or at collision ``n_collisions``. The speed on arrival is that of the
+  exact parabola since the previous event (:func:`arrival_velocity`), so the decision
+  to stop never looks at a collision's outcome, and the outcome of the last collision
+  is part of the run.
+* **Its window** runs from just after collision ``n_skip`` (default 1: the first flight
+  starts from a drawn state, not from a collision; 0 starts at t = 0) to just after the
+  last collision, and its acceleration is the along-slope momentum balance
+  (:func:`window_acceleration`), (vx(t_b) - vx(t_a)) / (t_b - t_a): the exact time
+  average of the acceleration over whole flight + collision intervals, every collision
+  of the window included. In flight vx' = mu; collisions and contact phases (rolling,
+  sliding: they occur when a grain falls back towards the liquid) change vx by their
+  tangential impulse or force, so mu - <v'> is the mean tangential contact force mu_I.
+  A run with at most ``n_skip`` collisions has no window (status "no-window").
+* **Ensemble** (:func:`ensemble_acceleration`): the M windows pooled, <v'> = sum dv /
+  sum dt, with the ratio estimator's standard error. Pooling (each run weighted by its
+  duration) makes the mean independent of where the runs stop if mu_I is constant
+  (optional stopping); the plain mean of the per-run ratios is not (its docstring). A
+  point is used in the fit of mu_g only if at least ``gas_fraction_min`` of its runs
+  stayed gaseous to the end (near and below mu_g, grains fall back into the liquid).
 * **Fit**: with slope 1 (eq. (5)), mu_g is the weighted mean of mu - <v'> (weights
   1 / s.e.^2), with its standard error and the reduced chi^2; a free-slope fit
   <v'> = s (mu - mu_g) is also reported as a check of the slope.
@@ -42,7 +54,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from core_grain.integrator import simulate
-from core_grain.observables import coarse_velocity
 from core_grain.params import GrainParams
 
 Progress = Callable[[int, int], None]
@@ -59,9 +70,67 @@ def gas_starts(
     return np.column_stack([x0, y0, speed * np.cos(angle), speed * np.sin(angle), np.zeros(n)])
 
 
+def window_acceleration(times: Sequence[float], vx_post: Sequence[float], n_skip: int) -> float:
+    r"""Mean along-slope acceleration of one run between two post-collision instants.
+
+    ``times[0]``, ``vx_post[0]`` are the start of the run (t = 0, the initial vx);
+    ``times[k]``, ``vx_post[k]`` (k >= 1) the time of the k-th collision and the
+    along-slope velocity just after it. The window runs from just after collision
+    ``n_skip`` (the start itself for ``n_skip = 0``) to just after the last collision:
+
+    .. math:: \langle \dot v \rangle = \frac{v_x^+(t_b) - v_x^+(t_a)}{t_b - t_a} .
+
+    This is the along-slope momentum balance, exact whatever happens in between: in
+    flight v_x' = mu exactly, each collision changes v_x by its tangential impulse, a
+    contact phase (rolling, sliding) by the time integral of its contact force, so the
+    ratio is the time average of the acceleration over whole flight + contact
+    intervals and mu - ratio is the mean along-slope contact force mu_I over
+    [t_a, t_b]. Every collision in the window counts, the last one included.
+
+    Returns NaN for a window of zero duration (all its collisions at one instant).
+
+    Raises
+    ------
+    ValueError
+        If the arrays differ in length or are not one-dimensional, ``times`` decreases,
+        or ``n_skip`` is not in [0, len(times) - 2] (the window needs one collision).
+    """
+    t = np.asarray(times, dtype=float)
+    v = np.asarray(vx_post, dtype=float)
+    if t.ndim != 1 or t.shape != v.shape:
+        msg = f"times and vx_post must be 1-D of one length (got {t.shape}, {v.shape})"
+        raise ValueError(msg)
+    if not (isinstance(n_skip, (int, np.integer)) and 0 <= n_skip <= t.size - 2):
+        msg = f"n_skip={n_skip!r} is out of range: n_skip must be an integer in [0, {t.size - 2}]"
+        raise ValueError(msg)
+    if np.any(np.diff(t) < 0.0):
+        msg = "times must not decrease"
+        raise ValueError(msg)
+    dt = float(t[-1] - t[n_skip])
+    return float(v[-1] - v[n_skip]) / dt if dt > 0.0 else math.nan
+
+
+def arrival_velocity(prev: tuple[float, float, float], t: float, mu: float) -> tuple[float, float]:
+    """Velocity (vx, vy) of the grain arriving at a collision at time ``t``.
+
+    ``prev`` = (t, vx, vy) of the integrator's previous event (or the start). Between two
+    events the grain flies, or the phase that ends at the previous event (a contact phase
+    reaching a hollow, the collision before in a hollow cascade) leaves it at the same
+    instant: a contact phase always ends with an event of its own (take-off, hollow,
+    slip, stick), so the last piece before a collision is a parabola from ``prev``,
+    v = (vx + mu dt, vy - dt), of zero length at the same instant.
+    """
+    dt = t - prev[0]
+    return prev[1] + mu * dt, prev[2] - dt
+
+
 @dataclass(frozen=True)
 class GasRun:
-    """One run: mean acceleration over [t_a, t_b] and whether it stayed gaseous."""
+    """One run: mean acceleration over its window [t_a, t_b] and whether it stayed gaseous.
+
+    t_a is just after collision ``n_skip`` (the start for ``n_skip = 0``), t_b just after
+    the last collision of the run; v_a, v_b are the along-slope velocities vx there.
+    """
 
     accel: float  # (v_b - v_a) / (t_b - t_a), P d^2 / m units (d sqrt(P d/m) per time)
     v_a: float
@@ -69,19 +138,10 @@ class GasRun:
     t_a: float
     t_b: float
     collisions: int
-    gaseous: bool  # reached n_collisions or v_max without the speed dropping below v_exit
+    gaseous: bool  # reached n_collisions or v_max without arriving below v_exit
     status: str  # "ok" | "no-window"
-
-
-def _v_at(traj, candidates: Sequence[float], t_eff: float) -> tuple[float, float] | None:
-    """First candidate time whose coarse-grained window lies inside [0, t_eff]."""
-    # one candidate at a time: each costs a root search over the trajectory
-    for tc in (c for c in candidates if 0.0 < c < t_eff):
-        cv = coarse_velocity(traj, [tc], xtol=1e-10)
-        v, ok = float(cv.v[0]), bool(cv.defined[0])
-        if ok and v > 0.0 and tc + 0.5 / v <= t_eff and tc - 0.5 / v >= 0.0:
-            return float(tc), v
-    return None
+    end: str = ""  # "n_collisions" | "v_max" | "v_exit" | the integrator's status
+    contact_phases: int = 0  # rolling / sliding phases in the run
 
 
 def gas_run(
@@ -91,47 +151,100 @@ def gas_run(
     v_exit: float = 1.0,
     v_max: float = 100.0,
     t_max: float = 1e4,
+    *,
+    n_skip: int = 1,
 ) -> GasRun:
-    """Run one gaseous initial state and measure its mean coarse-grained acceleration.
+    """Run one gaseous initial state and measure its mean acceleration.
 
-    The run ends after ``n_collisions`` collisions, when the speed just after a
-    collision leaves [v_exit, v_max], or at ``t_max``.
+    The run ends at the first collision the grain *arrives* at with a speed outside
+    [v_exit, v_max] (the speed just before it, from the exact parabola since the
+    previous event), at collision ``n_collisions``, or at ``t_max``; that last
+    collision's outcome is part of the run. The decision to stop uses only what happened
+    before the collision, never its outcome. The acceleration is
+    :func:`window_acceleration` from just after collision ``n_skip`` to just after the
+    last collision; a run with at most ``n_skip`` collisions has no window
+    (status "no-window").
     """
-    count = {"n": 0, "exit": False, "escaped": False}
+    x0, y0, vx0, vy0, om0 = map(float, start)
+    times, vxs = [0.0], [vx0]
+    rec = {"prev": (0.0, vx0, vy0), "end": ""}
 
     def stop(ev) -> bool:
+        prev, rec["prev"] = rec["prev"], (ev.t, ev.vx, ev.vy)
         if ev.kind != "collision":
             return False
-        count["n"] += 1
-        speed = math.hypot(ev.vx, ev.vy)
-        if speed < v_exit:
-            count["exit"] = True
-            return True
-        if speed > v_max:
-            count["escaped"] = True
-            return True
-        return count["n"] >= n_collisions
+        speed_in = math.hypot(*arrival_velocity(prev, ev.t, p.mu))
+        times.append(ev.t)
+        vxs.append(ev.vx)
+        if speed_in < v_exit:
+            rec["end"] = "v_exit"
+        elif speed_in > v_max:
+            rec["end"] = "v_max"
+        elif len(times) - 1 >= n_collisions:
+            rec["end"] = "n_collisions"
+        return bool(rec["end"])
 
-    traj = simulate(p, *map(float, start), t_end=t_max, stop=stop)
-    # the run may end before t_max (stop rule, max_events): only its segments are valid
-    t_eff = max(s.t1 for s in traj.segments)
-    early = _v_at(traj, [0.05, 0.1, 0.2, 0.4, 0.8, 1.6], t_eff)
-    late = _v_at(traj, [t_eff - d for d in (0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2)], t_eff)
-    gaseous = (count["n"] >= n_collisions or count["escaped"]) and not count["exit"]
-    if early is None or late is None or not late[0] > early[0]:
-        return GasRun(
-            math.nan, math.nan, math.nan, math.nan, math.nan, count["n"], gaseous, "no-window"
-        )
-    (ta, va), (tb, vb) = early, late
-    return GasRun((vb - va) / (tb - ta), va, vb, ta, tb, count["n"], gaseous, "ok")
+    traj = simulate(p, x0, y0, vx0, vy0, om0, t_end=t_max, stop=stop)
+    n = len(times) - 1
+    end = rec["end"] or traj.status
+    gaseous = end in ("n_collisions", "v_max")
+    phases = int(traj.counts.get("contact_phases", 0))
+    if n <= n_skip:
+        tb, vb = times[-1], vxs[-1]
+        return GasRun(math.nan, vb, vb, tb, tb, n, gaseous, "no-window", end, phases)
+    accel = window_acceleration(times, vxs, n_skip)
+    status = "ok" if math.isfinite(accel) else "no-window"
+    return GasRun(
+        accel, vxs[n_skip], vxs[-1], times[n_skip], times[-1], n, gaseous, status, end, phases
+    )
+
+
+def ensemble_acceleration(dv: Sequence[float], dt: Sequence[float]) -> tuple[float, float, float]:
+    r"""Ensemble mean acceleration of M runs: total momentum change over total time.
+
+    With run i changing its along-slope velocity by dv_i over a window of duration dt_i,
+
+    .. math:: \langle \dot v \rangle = \frac{\sum_i dv_i}{\sum_i dt_i} ,
+
+    the time average of the acceleration over all the windows together (each run
+    weighted by its duration). Returns (mean, std, sem) with the ratio estimator's
+    scatter std^2 = sum_i ((dv_i - mean dt_i) / mean(dt))^2 / (M - 1) and sem = std / sqrt(M).
+
+    Why the pooled ratio and not the mean of the per-run ratios dv_i / dt_i: if the
+    acceleration's increments do not depend on the past (eq. (5)'s constant mu_I), then
+    sum_k (dv_k - <v'> dt_k) over the intervals of a run is a martingale, and its mean
+    vanishes at any stopping time (Wald): the pooled ratio does not depend on where the
+    runs stop. The mean of the ratios does: a run that stops once it reaches v_max has
+    dv ~ v_max - v_a nearly fixed and a random duration, and E[dv / dt] > E[dv] / E[dt]
+    (Jensen), measured +0.003 to +0.004 at e = f = 0, mu = 0.4-1.0 (docs/grain_rheology.md).
+
+    Raises
+    ------
+    ValueError
+        If the arrays differ in length, hold fewer than 2 runs, or a duration is not > 0.
+    """
+    v = np.asarray(dv, dtype=float)
+    t = np.asarray(dt, dtype=float)
+    if v.ndim != 1 or v.shape != t.shape or v.size < 2:
+        msg = f"dv and dt must be 1-D of one length >= 2 (got {v.shape}, {t.shape})"
+        raise ValueError(msg)
+    if not np.all(t > 0.0):  # NaN fails too
+        msg = "dt must be > 0 for every run"
+        raise ValueError(msg)
+    mean = float(np.sum(v) / np.sum(t))
+    res = (v - mean * t) / np.mean(t)
+    std = float(np.std(res, ddof=1))
+    return mean, std, std / math.sqrt(v.size)
 
 
 @dataclass(frozen=True, eq=False)
 class GasPoint:
     """Ensemble average of the acceleration at one mu.
 
-    ``mean`` and ``sem`` are over the runs with a measurable window (``n``);
-    ``gas_fraction`` is the fraction of all runs that stayed gaseous to the end.
+    ``mean``, ``std`` and ``sem`` are those of :func:`ensemble_acceleration` over the
+    runs with a window (``n``); ``accels`` are these runs' own accelerations and
+    ``durations`` their windows t_b - t_a; ``gas_fraction`` is the fraction of all runs
+    that stayed gaseous to the end.
     """
 
     mu: float
@@ -144,6 +257,7 @@ class GasPoint:
     v_end_median: float
     used_in_fit: bool
     accels: np.ndarray
+    durations: np.ndarray | None = None
 
 
 def gas_point(
@@ -155,34 +269,41 @@ def gas_point(
     v0: tuple[float, float] = (3.0, 6.0),
     v_exit: float = 1.0,
     v_max: float = 100.0,
+    n_skip: int = 1,
     gas_fraction_min: float = 0.95,
     progress: Progress | None = None,
 ) -> GasPoint:
     """Mean acceleration <v'> at ``p.mu`` over ``ensemble`` random gaseous starts.
 
+    Each start is one :func:`gas_run` (window from collision ``n_skip`` to the end of the
+    run); the runs are pooled by :func:`ensemble_acceleration`.
+
     Raises
     ------
     ValueError
-        For an ensemble below 2, n_collisions below 2 or a bad v0 range.
+        For an ensemble below 2, n_collisions below 2, a bad v0 range, v_exit, v_max,
+        n_skip outside [0, n_collisions - 1] or gas_fraction_min outside [0, 1].
     """
-    _check(ensemble, n_collisions, v0, v_exit, v_max, gas_fraction_min)
+    _check(ensemble, n_collisions, v0, v_exit, v_max, gas_fraction_min, n_skip)
     rng = np.random.default_rng(seed)
     starts = gas_starts(rng, int(ensemble), p.lam, v0)
     runs = []
     for k, s in enumerate(starts):
-        runs.append(gas_run(p, s, int(n_collisions), v_exit, v_max))
+        runs.append(gas_run(p, s, int(n_collisions), v_exit, v_max, n_skip=int(n_skip)))
         if progress is not None:
             progress(k + 1, len(starts))
-    acc = np.array([r.accel for r in runs if r.status == "ok"])
-    n = int(acc.size)
+    ok = [r for r in runs if r.status == "ok"]
+    acc = np.array([r.accel for r in ok])
+    dur = np.array([r.t_b - r.t_a for r in ok])
+    n = len(ok)
     if n >= 2:
-        mean, std = float(np.mean(acc)), float(np.std(acc, ddof=1))
-        sem = std / math.sqrt(n)
+        mean, std, sem = ensemble_acceleration([r.v_b - r.v_a for r in ok], dur)
     else:
         mean = std = sem = math.nan
     frac = float(np.mean([r.gaseous for r in runs]))
-    v_end = [r.v_b for r in runs if r.status == "ok"]
+    v_end = [r.v_b for r in ok]
     acc.setflags(write=False)
+    dur.setflags(write=False)
     return GasPoint(
         float(p.mu),
         mean,
@@ -194,15 +315,26 @@ def gas_point(
         float(np.median(v_end)) if v_end else math.nan,
         bool(n >= 2 and frac >= gas_fraction_min),
         acc,
+        dur,
     )
 
 
-def _check(ensemble, n_collisions, v0, v_exit, v_max, gas_fraction_min) -> None:
+def _check(ensemble, n_collisions, v0, v_exit, v_max, gas_fraction_min, n_skip) -> None:
     if not 2 <= int(ensemble) <= 10_000_000:
         msg = f"ensemble={ensemble} is out of range: ensemble must lie in [2, 1e7]"
         raise ValueError(msg)
     if not 2 <= int(n_collisions) <= 10_000_000:
         msg = f"n_collisions={n_collisions} is out of range: n_collisions must lie in [2, 1e7]"
+        raise ValueError(msg)
+    if not (
+        isinstance(n_skip, (int, np.integer))
+        and not isinstance(n_skip, bool)
+        and 0 <= n_skip < int(n_collisions)
+    ):
+        msg = (
+            f"n_skip={n_skip!r} is out of range: n_skip must be an integer in "
+            f"[0, n_collisions - 1 = {int(n_collisions) - 1}]"
+        )
         raise ValueError(msg)
     lo, hi = (float(v) for v in v0)
     if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi <= 100.0):
@@ -258,6 +390,7 @@ class GasSweep:
     n_fit: int
     status: str
     message: str
+    n_skip: int = 1
 
     def as_dict(self) -> dict:
         return {
@@ -271,6 +404,7 @@ class GasSweep:
             "v0": list(self.v0),
             "v_exit": self.v_exit,
             "v_max": self.v_max,
+            "n_skip": self.n_skip,
             "mu_g": self.mu_g,
             "mu_g_err": self.mu_g_err,
             "reduced_chi2": self.reduced_chi2,
@@ -341,6 +475,7 @@ def gas_sweep(
     v0: tuple[float, float] = (3.0, 6.0),
     v_exit: float = 1.0,
     v_max: float = 100.0,
+    n_skip: int = 1,
     gas_fraction_min: float = 0.95,
     progress: Progress | None = None,
 ) -> GasSweep:
@@ -348,7 +483,7 @@ def gas_sweep(
 
     ``progress(done, total)`` is called after every run (total = len(mus) * ensemble).
     """
-    _check(ensemble, n_collisions, v0, v_exit, v_max, gas_fraction_min)
+    _check(ensemble, n_collisions, v0, v_exit, v_max, gas_fraction_min, n_skip)
     mus = [float(m) for m in mus]
     if not mus:
         msg = "mus is empty: give at least one shear stress"
@@ -373,6 +508,7 @@ def gas_sweep(
                 v0=v0,
                 v_exit=v_exit,
                 v_max=v_max,
+                n_skip=n_skip,
                 gas_fraction_min=gas_fraction_min,
                 progress=prog,
             )
@@ -413,4 +549,5 @@ def gas_sweep(
         len(used),
         status,
         message,
+        int(n_skip),
     )
