@@ -52,10 +52,13 @@ PARAMETERS = {
     "v0_max": Parameter(
         "float", "d sqrt(P d/m)", "highest initial speed", 0.0, 100.0, lo_open=True
     ),
-    "v_exit": Parameter("float", "d sqrt(P d/m)", "speed below which a run ends", 0.0, 100.0),
-    "v_max": Parameter(
-        "float", "d sqrt(P d/m)", "speed above which a run ends", 0.0, 1e6, lo_open=True
+    "v_exit": Parameter(
+        "float", "d sqrt(P d/m)", "arrival speed below which a run ends", 0.0, 100.0
     ),
+    "v_max": Parameter(
+        "float", "d sqrt(P d/m)", "arrival speed above which a run ends", 0.0, 1e6, lo_open=True
+    ),
+    "n_skip": Parameter("int", "1", "collisions before each run's window", 0, 10_000_000),
 }
 
 
@@ -66,6 +69,9 @@ def validate(params: dict[str, Any]) -> None:
         raise ValueError(msg)
     if not params["v_exit"] < params["v0_min"] <= params["v0_max"] < params["v_max"]:
         msg = "the speeds must satisfy v_exit < v0_min <= v0_max < v_max"
+        raise ValueError(msg)
+    if not params["n_skip"] < params["n_collisions"]:
+        msg = "n_skip must be below n_collisions (a window needs one collision)"
         raise ValueError(msg)
 
 
@@ -115,6 +121,7 @@ def run(params: dict[str, Any], fast: bool = False, progress=None) -> FrictionFi
         v0=(p["v0_min"], p["v0_max"]),
         v_exit=p["v_exit"],
         v_max=p["v_max"],
+        n_skip=p["n_skip"],
         progress=None if progress is None else (lambda k, n: progress(k, n, "gas runs")),
     )
     return FrictionFig4(dict(params), law, rep, runs, coll, gas)

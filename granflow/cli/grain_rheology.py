@@ -249,7 +249,7 @@ def _cmd_friction(args: argparse.Namespace) -> int:
 def gas_json(sw, args) -> dict[str, Any]:  # type: ignore[no-untyped-def]
     """``grain gas --json``: mu_g and the ensemble averages, the grain in ``params``."""
     out = {k: v for k, v in sw.as_dict().items() if k not in ("e", "f", "j", "lam")}
-    for k in ("ensemble", "seed", "n_collisions", "v0", "v_exit", "v_max"):
+    for k in ("ensemble", "seed", "n_collisions", "v0", "v_exit", "v_max", "n_skip"):
         out[k] = echo(out[k])
     for q in out["points"]:
         q["mu"] = echo(q["mu"])  # the --mu grid
@@ -320,6 +320,7 @@ def _cmd_gas(args) -> int:
             v0=(args.v0_min, args.v0_max),
             v_exit=args.v_exit,
             v_max=args.v_max,
+            n_skip=args.n_skip,
             progress=lambda k, n: bar.update(1),
         )
     if args.csv:
@@ -466,13 +467,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--v-exit",
         type=float,
         default=1.0,
-        help="a run ends below this post-collision speed (back to the liquid)",
+        help="a run ends at a collision it arrives at below this speed (back to the liquid)",
     )
     g.add_argument(
         "--v-max",
         type=float,
         default=100.0,
-        help="a run ends above this post-collision speed (escaped)",
+        help="a run ends at a collision it arrives at above this speed (escaped)",
+    )
+    g.add_argument(
+        "--n-skip",
+        type=int,
+        default=1,
+        help="collisions skipped before each run's window (default 1; 0: from the start)",
     )
     _add_out(g, "CSV: mu,mean_dvdt,sem,n,n_failed,gas_fraction,v_end_median,used_in_fit")
     g.set_defaults(func=_cmd_gas)

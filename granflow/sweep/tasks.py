@@ -217,6 +217,7 @@ def gas_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outputs
         v0=(float(params["v0_lo"]), float(params["v0_hi"])),
         v_exit=float(params["v_exit"]),
         v_max=float(params["v_max"]),
+        n_skip=int(params["n_skip"]),
         gas_fraction_min=float(params["gas_fraction_min"]),
     )
     out: Outputs = {
@@ -824,8 +825,9 @@ register(
             Param("n_collisions", "int", 200, "collisions per run, >= 2"),
             Param("v0_lo", "float", 3.0, "lowest initial speed (d sqrt(P d / m))"),
             Param("v0_hi", "float", 6.0, "highest initial speed (d sqrt(P d / m))"),
-            Param("v_exit", "float", 1.0, "a run ends as dense below this speed"),
-            Param("v_max", "float", 100.0, "a run ends as escaped above this speed"),
+            Param("v_exit", "float", 1.0, "a run ends as dense arriving below this speed"),
+            Param("v_max", "float", 100.0, "a run ends as escaped arriving above this speed"),
+            Param("n_skip", "int", 1, "collisions skipped before each run's window, >= 0"),
             Param("gas_fraction_min", "float", 0.95, "gaseous fraction to use a point in a fit"),
         ),
         "ensemble-averaged acceleration <v'> of the gaseous grain (core_grain.gas)",
