@@ -155,7 +155,8 @@ def check(result: FrictionFig4) -> None:
         assert q.sem > 0.0, f"no error bar at mu={q.mu}"
         assert q.mean < q.mu, f"<dv/dt> = {q.mean} above mu = {q.mu}"
     assert gas.status == "converged", gas.message
-    # The seed reads mu_g ~ 0.32 off its fig. 4b; the model gives 0.26 (e = f = 0).
+    # The seed reads mu_g ~ 0.32 off its fig. 4b; the model gives 0.295 (e = f = 0; free
+    # slope 0.958: mu_I rises a little with mu, docs/grain_rheology.md).
     assert 0.15 < gas.mu_g < 0.4, f"mu_g = {gas.mu_g}"
     assert abs(gas.slope - 1.0) < 0.3, f"slope of <dv/dt>(mu) = {gas.slope}"
 
