@@ -7,7 +7,7 @@ one mu, in under 20 s on one core. CPU time (``time.process_time``) is the figur
 compares with the target, because the machine is shared; wall time is given too.
 
 * **Target run**: 1,000 gaseous starts (``core_grain.gas.gas_starts``, seed 0) at
-  mu = 0.35, e = f = 0, just above mu_g ~ 0.26 so that a grain neither falls back into
+  mu = 0.35, e = f = 0, just above mu_g ~ 0.29 so that a grain neither falls back into
   the liquid nor escapes: every run makes exactly 200 collisions (v_exit = 0, v_max and
   t_max out of reach).
 * **Baselines measured in the same run**: the bare integrator (``simulate`` with the
