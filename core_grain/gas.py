@@ -210,13 +210,16 @@ def ensemble_acceleration(dv: Sequence[float], dt: Sequence[float]) -> tuple[flo
     weighted by its duration). Returns (mean, std, sem) with the ratio estimator's
     scatter std^2 = sum_i ((dv_i - mean dt_i) / mean(dt))^2 / (M - 1) and sem = std / sqrt(M).
 
-    Why the pooled ratio and not the mean of the per-run ratios dv_i / dt_i: if the
-    acceleration's increments do not depend on the past (eq. (5)'s constant mu_I), then
-    sum_k (dv_k - <v'> dt_k) over the intervals of a run is a martingale, and its mean
-    vanishes at any stopping time (Wald): the pooled ratio does not depend on where the
-    runs stop. The mean of the ratios does: a run that stops once it reaches v_max has
-    dv ~ v_max - v_a nearly fixed and a random duration, and E[dv / dt] > E[dv] / E[dt]
-    (Jensen), measured +0.003 to +0.004 at e = f = 0, mu = 0.4-1.0 (docs/grain_rheology.md).
+    Why the pooled ratio and not the mean of the per-run ratios dv_i / dt_i: if mu_I is
+    constant (eq. (5)), each collision interval k of a run has dv_k - <v'> dt_k of mean
+    zero given the past (dv_k and dt_k may grow with the speed), so their sum over a run
+    is a martingale and its mean vanishes at any stopping time (optional stopping): the
+    pooled ratio does not depend on where the runs stop, as long as the decision to stop
+    uses the past only. The mean of the ratios does. A run that stops once it reaches
+    v_max has dv ~ v_max - v_a nearly fixed and a random duration, so
+    E[dv / dt] > E[dv] / E[dt] (Jensen): +0.0027 to +0.0042 at e = f = 0, mu = 0.4-1.0
+    (docs/gas_variants.py). A run stopped at a fixed count errs the other way (a
+    synthetic gas in tests/core_grain/test_gas.py shows both).
 
     Raises
     ------
