@@ -7,7 +7,10 @@ acceleration over an ensemble of initial conditions. In the accelerated regime
 
 .. math:: \langle \dot v \rangle = \mu - \mu_g ,
 
-and the seed finds mu_g ~ 0.32.
+and the seed finds mu_g ~ 0.32. The model gives mu_g = 0.2946 +- 0.0012 at e = f = 0
+(case friction_fig4), with a free slope of 0.958 +- 0.006: mu_I rises a little with mu,
+because a collision takes a fraction of the velocity the grain arrives with, which holds
+what the flight gained at mu (docs/grain_rheology.md).
 
 Protocol (all in the seed's rescaled units):
 
