@@ -93,7 +93,7 @@ def test_gas_points_use_their_own_seed_and_follow_eq5(serial_gas):
         )
         assert ds.accel.values[i] == ref.mean  # bit for bit: the point's seed, nothing else
     # eq. (5), <v'> = mu - mu_g, at this test's precision (8 runs: s.e. ~0.015); larger
-    # ensembles resolve a slow drift of mu - <v'> with mu (docs/sweeps.md, gas example)
+    # ensembles resolve a slow rise of mu - <v'> with mu (docs/grain_rheology.md, the gas)
     est, sem = ds.mu_g_est.values, ds.accel_sem.values
     w = 1.0 / sem**2
     mean = float(np.sum(w * est) / np.sum(w))
