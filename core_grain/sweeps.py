@@ -19,7 +19,8 @@ def branches(p: GrainParams, mus: Iterable[float], tol: float = 1e-10) -> list[P
     """All four branches of fig. 2 at each mu in ``mus`` (points that exist).
 
     Branches 1 and 2 are the equilibria (mu < mu_s), branch 3 the liquid orbit traced by
-    continuation (stable fixed points only), branch 4 the bouncing orbit (closed form
+    continuation (stable fixed points only; started by pushes, or by the complete liquid
+    search where no push reaches it), branch 4 the bouncing orbit (closed form
     checked as a fixed point of the full return map; kept only where it converges).
     """
     mus = np.sort(np.asarray(list(mus), dtype=float))
@@ -27,8 +28,16 @@ def branches(p: GrainParams, mus: Iterable[float], tol: float = 1e-10) -> list[P
     for mu in mus:
         out.extend(equilibria(p.with_mu(float(mu))))
     # branch 3 by continuation downward from the top (the liquid orbit is found by a push
-    # where it is the attractor, then followed)
-    out.extend(o for o in liquid_branch(p, mus[::-1]) if o.status == "converged")
+    # where it is the attractor, then followed); if no push finds it, from the orbit that
+    # the complete search finds (the summit start), continued both ways
+    liquid = [o for o in liquid_branch(p, mus[::-1]) if o.status == "converged"]
+    if not liquid:
+        found = find_liquid(p, ("summit", "push")).orbit
+        if found is not None:
+            down = liquid_branch(p, mus[mus <= found.mu][::-1], start=found)
+            up = liquid_branch(p, mus[mus > found.mu], start=found)
+            liquid = [o for o in down + up if o.status == "converged"]
+    out.extend(liquid)
     for mu in mus:
         if mu <= 0.0:
             continue

@@ -172,3 +172,15 @@ def test_bad_starts_name_the_parameter():
         transitions(GrainParams(), n_grains_inf=5)
     with pytest.raises(ValueError, match="tol_mu"):
         transitions(GrainParams(), tol_mu=0.0)
+
+
+@search
+def test_fig2_branches_find_the_liquid_where_no_push_does():
+    """e = 0.8, f = 0.25: branch 3 of fig. 2 from the summit start, inside the window."""
+    from core_grain.sweeps import branches
+
+    p = GrainParams(e=0.8, f=0.25)
+    liquid = [o for o in branches(p, np.linspace(0.17, 0.19, 21)) if o.branch == 3]
+    t = transitions(p, **CHEAP)
+    assert len(liquid) >= 10
+    assert all(t.mu_d <= o.mu <= t.mu_p1 + 1e-9 and o.stable for o in liquid)
