@@ -44,6 +44,7 @@ N_GRAINS_INF = 2000
 """Grains per forward run when bisecting mu_inf (see docs/core_grain.md: run length)."""
 
 _N_BRACKET = 200  # grains per run while bracketing mu_inf
+_I_D_MAX, _DMU_MAX = 100.0, 1e3  # upper bounds of the eq. (3) fit
 _JUMP = 0.05  # largest distance of a continued orbit from its prediction (rad, d sqrt(Pd/m))
 
 
@@ -268,13 +269,14 @@ def fit_eq3(
     a, b = np.polyfit(-np.log(x), 1.0 / vs, 1)
     lo_dmu = 1.0001 * float(np.max(x))
     # the linear start is only a start: clip it into the bounds of the fit
-    i_d0 = min(max(1.0 / a, 1e-5), 99.0) if a > 0.0 else 1.0
-    dmu0 = min(max(math.exp(min(b * i_d0, 6.0)), 1.01 * float(np.max(x))), 999.0)
+    i_d0 = min(max(1.0 / a, 1e-5), 0.99 * _I_D_MAX) if a > 0.0 else 1.0
+    dmu0 = min(max(math.exp(min(b * i_d0, 6.0)), 1.01 * float(np.max(x))), 0.99 * _DMU_MAX)
 
     def model(m, i_d, dmu):
         return i_d / np.log(dmu / (m - mu_d))
 
-    popt, pcov = curve_fit(model, mus, vs, p0=[i_d0, dmu0], bounds=([1e-6, lo_dmu], [100.0, 1e3]))
+    bounds = ([1e-6, lo_dmu], [_I_D_MAX, _DMU_MAX])
+    popt, pcov = curve_fit(model, mus, vs, p0=[i_d0, dmu0], bounds=bounds)
     res = model(mus, *popt) - vs
     err = np.sqrt(np.diag(pcov))
     return (
@@ -395,6 +397,11 @@ def transitions(
             **extra,
         )
     i_d, dmu, ei, ed, rms = fit_eq3(np.array([o.mu for o in ok]), np.array([o.v for o in ok]), mu_d)
+    fit_note = "I_d, dmu by a fit of eq. (3)"
+    if dmu >= 0.999 * _DMU_MAX or not 1e-5 < i_d < 0.999 * _I_D_MAX:
+        # a window far narrower than dmu: eq. (3) is not determined by it (e ~ e*)
+        i_d = dmu = ei = ed = math.nan
+        fit_note = f"eq. (3) not fitted: the fit hits its bounds over a window of {hi - mu_d:.2g}"
     return Transitions(
         **base,
         mu_d=mu_d,
@@ -412,7 +419,7 @@ def transitions(
         status="converged",
         message=(
             f"liquid orbit from the {found.start} start; mu_d, mu_p1 ({p1_end}), mu_inf "
-            "by bisection; I_d, dmu by a fit of eq. (3)"
+            f"by bisection; {fit_note}"
         ),
         **extra,
     )

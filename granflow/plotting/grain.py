@@ -320,9 +320,9 @@ def plot_transitions(
     f; (c) I_d and I_inf against e.
 
     mu_d: open circles, mu_inf: filled squares, as in the seed; mu_p1, the end of the
-    stable period-one orbit (below mu_inf where a chaotic band follows it): triangles. Points where no liquid
-    state was found (status "no-liquid") are marked by crosses on the e axis of (b). The
-    error bars on I_d are the standard errors of the eq. (3) fit.
+    stable period-one orbit (below mu_inf where a chaotic band follows it): triangles.
+    Points where no liquid state was found (status "no-liquid") are marked by crosses on
+    the e axis of (b). The error bars on I_d are the standard errors of the eq. (3) fit.
 
     Parameters
     ----------
@@ -396,7 +396,7 @@ def plot_transitions(
         ax_c.set_ylim(bottom=0.0)
         ax_b.set_title(f"(b) $f$ = {sweep_e[0].f:g}", fontsize=13)
         ax_c.set_title(f"(c) $f$ = {sweep_e[0].f:g}", fontsize=13)
-        ax_b.legend(fontsize=11)
+        ax_b.legend(fontsize=11, loc="center left")
         ax_c.legend(fontsize=11)
     for ax in axes:
         _slide_fonts(ax)

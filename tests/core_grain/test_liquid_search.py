@@ -184,3 +184,14 @@ def test_fig2_branches_find_the_liquid_where_no_push_does():
     t = transitions(p, **CHEAP)
     assert len(liquid) >= 10
     assert all(t.mu_d <= o.mu <= t.mu_p1 + 1e-9 and o.stable for o in liquid)
+
+
+@search
+def test_eq3_is_not_reported_from_a_window_too_narrow_to_fix_it():
+    """e = 0.9, f = 0.25: a window ~1e-5 wide; the fit would sit on its bounds."""
+    t = transitions(GrainParams(e=0.9, f=0.25), tol_mu=1e-5, n_fit=6, n_grains_inf=60)
+    assert t.status == "converged"
+    assert 0.0 < t.mu_p1 - t.mu_d < 1e-4
+    assert math.isnan(t.I_d)
+    assert math.isnan(t.dmu)
+    assert "not fitted" in t.message
