@@ -66,23 +66,24 @@ ExchangeClosure = Literal["stress", "slope"]
 _EXCHANGES = ("stress", "slope")
 
 #: Single-grain transitions for (e, f), computed by ``core_grain.transition_points``
-#: (commit af173dd, tol_mu = 1e-6; I_d and dmu from its fit of the seed's eq. (3)),
+#: (the complete liquid search of issue 12, tol_mu = 1e-6, mu_inf over 2000-grain runs;
+#: I_d and dmu from its fit of the seed's eq. (3) on the stable period-one branch),
 #: stored because the computation takes 3-20 s. tests/continuum/test_fronts.py
 #: checks the table against a live computation. :func:`params_from_grain`
 #: computes other (e, f) on the fly.
 ILLUSTRATIVE: dict[tuple[float, float], dict[str, float]] = {
     (0.0, 0.0): {
-        "mu_d": 0.1800694843861887,
-        "dmu": 1.2104524685056242,
-        "i_d": 1.120019096412255,
-        "mu_inf": 0.4993988312832653,
+        "mu_d": 0.18006938341512432,
+        "dmu": 1.2102979249756929,
+        "i_d": 1.119968896196012,
+        "mu_inf": 0.4991013658369996,
         "mu_s": _MU_S_LINE,
     },
     (0.5, 0.25): {
-        "mu_d": 0.15339456464233328,
-        "dmu": 1.0998060076660623,
-        "i_d": 1.0301558414127372,
-        "mu_inf": 0.3720332057568878,
+        "mu_d": 0.15339432620097632,
+        "dmu": 0.9470139205566311,
+        "i_d": 0.9903661489067613,
+        "mu_inf": 0.3713741922288085,
         "mu_s": _MU_S_LINE,
     },
 }
