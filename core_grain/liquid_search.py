@@ -5,8 +5,8 @@ The outcome of one push from the hollow is erratic in the frictional, inelastic 
 0.7 and 1.0 end solid, 2.0 gaseous), so a search by pushes alone misses windows of
 the liquid state. The search here tries starts that differ physically:
 
-* **summit** (the unstable equilibrium, branch 2): the grain at rest just past the top
-  of a line grain, tan(theta) = -mu. Near the lower end mu_d of branch 3 the liquid
+* **summit** (the unstable equilibrium, branch 2): the grain at rest 1e-4 rad past the
+  top of a line grain, tan(theta) = -mu. Near the lower end mu_d of branch 3 the liquid
   orbit passes close to that saddle (its period diverges logarithmically there, the
   seed's eq. (3)), and mu_d is where the summit start stops reaching the next summit:
   the homoclinic connection. :func:`homoclinic_mu` bisects that one-grain passage in
@@ -40,7 +40,11 @@ depend on it (to the tolerances of mu_d, mu_p1 and mu_inf)."""
 PUSH_SPEEDS = (1.0, 0.5, 0.7, 0.9, 1.2, 1.5, 2.0)
 """Push speeds from the hollow, in d sqrt(P d / m)."""
 
-_SUMMIT_EPS = 1e-6  # rad past the summit: the grain leaves the saddle in ~ln(1/eps) / rate
+# rad past the summit. The passage threshold moves as eps^2 (2.5e-9 in mu at 1e-4, 2.5e-7
+# at 1e-3, measured at e = 0 and e = 0.7, 0.9 with f = 0.25): far below the first offset
+# above it (1e-7). Closer to the top the start lies on the separatrix within the closed
+# form's tolerance and the phase is integrated numerically, 75 times slower.
+_SUMMIT_EPS = 1e-4
 _OFFSETS = (1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2)  # mu above the homoclinic point tried
 
 

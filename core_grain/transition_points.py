@@ -45,6 +45,8 @@ N_GRAINS_INF = 2000
 
 _N_BRACKET = 200  # grains per run while bracketing mu_inf
 _I_D_MAX, _DMU_MAX = 100.0, 1e3  # upper bounds of the eq. (3) fit
+_DMULT = 0.1  # largest change of the leading multiplier over one step on a smooth piece
+_GRAZE = 1e-4  # steps at most this long cross a jump of the multiplier (a grazing point)
 _JUMP = 0.05  # largest distance of a continued orbit from its prediction (rad, d sqrt(Pd/m))
 
 
@@ -173,7 +175,11 @@ def stable_end(
     while the leading multiplier is still inside |m| < 0.99, so that a fold or a flip in
     a narrow window is not taken for a non-smooth end). A step stays on the branch when
     the new orbit is within ``_JUMP`` of the secant prediction (several period-one orbits
-    coexist at high e; Newton must not hop from one to another). Every accepted orbit is
+    coexist at high e; Newton must not hop from one to another), and is smooth when the
+    leading multiplier changes by at most ``_DMULT``; a jump of the multiplier (a grazing
+    point, where a contact phase appears or disappears) is crossed only by a step below
+    max(2 tol_mu, 1e-4). mu_p1 is thus the end of the first stable interval above the
+    start, a loss of stability within 1e-4 past a grazing point included. Every accepted orbit is
     appended to ``path`` if given. Returns (last stable orbit, how it ends: see the
     module docstring).
     """
@@ -183,11 +189,16 @@ def stable_end(
         if prev is not None:  # secant predictor along the branch
             guess = last.z + (last.z - prev.z) * step / (last.mu - prev.mu)
         o = find_orbit(p.with_mu(last.mu + step), guess, branch=3)
+        # a jump of the multiplier is a non-smooth (grazing) point of the branch: it is
+        # crossed only by a short step, so that a loss of stability just past it is not
+        # stepped over
+        smooth = abs(o.leading - last.leading) <= _DMULT or step < max(2.0 * tol_mu, _GRAZE)
         if (
             o.status == "converged"
             and o.stable
             and o.v > 0.0
             and float(np.max(np.abs(o.z - guess))) < _JUMP
+            and smooth
         ):
             prev, last, step = last, o, min(2.0 * step, max_step)
             if path is not None:

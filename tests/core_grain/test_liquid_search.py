@@ -180,10 +180,14 @@ def test_fig2_branches_find_the_liquid_where_no_push_does():
     from core_grain.sweeps import branches
 
     p = GrainParams(e=0.8, f=0.25)
-    liquid = [o for o in branches(p, np.linspace(0.17, 0.19, 21)) if o.branch == 3]
+    mus = np.linspace(0.17, 0.19, 21)
+    liquid = [o for o in branches(p, mus) if o.branch == 3]
     t = transitions(p, **CHEAP)
-    assert len(liquid) >= 10
-    assert all(t.mu_d <= o.mu <= t.mu_p1 + 1e-9 and o.stable for o in liquid)
+    inside = mus[(mus > t.mu_d) & (mus < t.mu_p1)]
+    assert len(inside) >= 5
+    # every grid point inside the stable window has its orbit, and none outside
+    assert sorted(o.mu for o in liquid) == pytest.approx(list(inside))
+    assert all(o.stable for o in liquid)
 
 
 @search
