@@ -186,7 +186,8 @@ def stable_end(
     last, prev, step = orbit, None, min(1e-3, max_step)
     while step >= tol_mu or (step >= 1e-11 and end_kind(last.leading) == "non-smooth"):
         guess = last.z
-        if prev is not None:  # secant predictor along the branch
+        if prev is not None and step >= tol_mu:  # secant predictor along the branch
+            # (not in the refinement below tol_mu: near a fold it overshoots the branch)
             guess = last.z + (last.z - prev.z) * step / (last.mu - prev.mu)
         o = find_orbit(p.with_mu(last.mu + step), guess, branch=3)
         # a jump of the multiplier is a non-smooth (grazing) point of the branch: it is
