@@ -32,6 +32,7 @@ import _report  # noqa: E402
 # Order of the sections in BENCHMARKS.md (short name -> module).
 BENCHMARKS: dict[str, str] = {
     "grain": "bench_grain",
+    "liquid_search": "bench_liquid_search",
     "gas_ensemble": "bench_gas_ensemble",
     "sweep": "bench_sweep",
     "continuum_steady": "bench_continuum_steady",
