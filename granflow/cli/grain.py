@@ -121,7 +121,7 @@ def _cmd_transitions(args) -> int:
 
     p = _params(args)
     with busy("transitions", args.quiet):  # no progress hook: elapsed time
-        t = transitions(p, tol_mu=args.tol)
+        t = transitions(p, tol_mu=args.tol, n_grains_inf=args.n_grains_inf)
     out = transitions_json(t, args)
     if args.json:
         emit_json(out, args.pretty)
@@ -314,6 +314,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     _add_params(t)
     t.add_argument("--tol", type=float, default=1e-6, help="bisection tolerance on mu")
+    t.add_argument(
+        "--n-grains-inf",
+        type=int,
+        default=2000,
+        help="grains per run of the bounded-motion test of mu_inf (default 2000, within "
+        "3e-3 of the long-run value in a chaotic band; docs/core_grain.md)",
+    )
     _add_out(t, csv=False, plot=False)
     t.set_defaults(func=_cmd_transitions)
 

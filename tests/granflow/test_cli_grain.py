@@ -83,3 +83,22 @@ def test_simulate_prints_the_figure_path(tmp_path, capsys):
     assert main([*argv, "--plot", str(png)]) == 0
     assert f"wrote {png}" in capsys.readouterr().err
     assert png.stat().st_size > 5_000
+
+
+def test_transitions_run_length_option_reaches_the_search(capsys):
+    import json
+
+    def run(n: int) -> dict:
+        rc = main(["grain", "transitions", "--n-grains-inf", str(n), "--tol", "1e-4", "--json"])
+        assert rc == 0
+        return json.loads(capsys.readouterr().out)
+
+    # e = f = 0: bounded motion ends with the orbit's fold once the runs are long enough;
+    # runs of 60 grains still take the slow transient just past the fold for bounded motion
+    short, long = run(60), run(500)
+    assert (short["n_grains_inf"], long["n_grains_inf"]) == (60, 500)
+    assert long["p1_end"] == "fold"
+    assert long["mu_inf"] == long["mu_p1"]
+    assert short["mu_inf"] > short["mu_p1"] + 2e-4
+    assert main(["grain", "transitions", "--n-grains-inf", "5"]) == 2
+    assert "n_grains_inf=5" in capsys.readouterr().err
