@@ -34,8 +34,10 @@ from core_grain.orbits import PeriodicOrbit, find_orbit, first_impacts, liquid_s
 from core_grain.params import GrainParams
 
 STARTS = ("seed", "summit", "push")
-"""The default order of the starts (fastest first at e = f = 0); the result does not
-depend on it (to the tolerances of mu_d, mu_p1 and mu_inf)."""
+"""The default order of the starts: neighbours' orbits (one Newton solve each), then the
+summit (it found the liquid at every point of the fig. 3 case), the push grid last (140
+runs when it fails). The result does not depend on the order (to the tolerances of mu_d,
+mu_p1 and mu_inf; tested)."""
 
 PUSH_SPEEDS = (1.0, 0.5, 0.7, 0.9, 1.2, 1.5, 2.0)
 """Push speeds from the hollow, in d sqrt(P d / m)."""
