@@ -69,18 +69,16 @@ def mu_d_at(
         msg = f"tol_mu={tol_mu} is out of range: tol_mu must lie in (0, 0.1)"
         raise ValueError(msg)
     mu_s = p.mu_s
+
+    def converged(mu: float, z: np.ndarray, how: str) -> SpacingPoint:
+        mu_d = find_mu_d(p, mu, z, tol_mu)
+        why = f"liquid orbit {how}; lower end bisected to {tol_mu:g}"
+        return SpacingPoint(p.lam, mu_s, mu_d, mu_d / mu_s, tol_mu, "converged", why)
+
     found = find_liquid(p, ("summit",))
     if found.orbit is not None:
-        mu_d = find_mu_d(p, found.orbit.mu, found.orbit.z, tol_mu)
-        return SpacingPoint(
-            p.lam,
-            mu_s,
-            mu_d,
-            mu_d / mu_s,
-            tol_mu,
-            "converged",
-            f"liquid orbit from the summit start, at mu = {found.orbit.mu:.7g}; lower end "
-            f"bisected to {tol_mu:g}",
+        return converged(
+            found.orbit.mu, found.orbit.z, f"from the summit start, at mu = {found.orbit.mu:.7g}"
         )
     grid = np.linspace(0.02, 1.0, int(n_scan)) * mu_s
     if hint is not None and 0.0 < hint < mu_s:
@@ -91,17 +89,7 @@ def mu_d_at(
     for mu, speed in tries:
         st = liquid_state(p.with_mu(mu), n_grains=60, speed=speed)
         if st.kind == "periodic" and st.orbit is not None and st.orbit.stable:
-            mu_d = find_mu_d(p, float(mu), st.orbit.z, tol_mu)
-            return SpacingPoint(
-                p.lam,
-                mu_s,
-                mu_d,
-                mu_d / mu_s,
-                tol_mu,
-                "converged",
-                f"liquid orbit first found at mu = {mu:.5g} (push {speed:g}); lower end "
-                f"bisected to {tol_mu:g}",
-            )
+            return converged(mu, st.orbit.z, f"first found at mu = {mu:.5g} (push {speed:g})")
     return SpacingPoint(
         p.lam,
         mu_s,

@@ -388,32 +388,21 @@ def transitions(
     mus = mu_d + (hi - mu_d) * np.linspace(0.02, 1.0, n_fit) ** 2
     branch = liquid_branch(p, mus[::-1], start=top)[::-1]
     ok = [o for o in branch if o.status == "converged"]
+    nan = math.nan
+    fit_range, status = (mu_d, hi), "converged"
     if len(ok) < 3:
-        nan = math.nan
-        return Transitions(
-            **base,
-            mu_d=mu_d,
-            mu_inf=mu_inf,
-            I_d=nan,
-            dmu=nan,
-            I_inf=i_inf,
-            I_inf_err=i_inf_err,
-            I_d_err=nan,
-            dmu_err=nan,
-            fit_range=(mu_d, hi),
-            fit_points=len(ok),
-            fit_rms=nan,
-            tol_mu=tol_mu,
-            status="failed",
-            message="too few liquid orbits to fit eq. (3)",
-            **extra,
-        )
-    i_d, dmu, ei, ed, rms = fit_eq3(np.array([o.mu for o in ok]), np.array([o.v for o in ok]), mu_d)
-    fit_note = "I_d, dmu by a fit of eq. (3)"
-    if dmu >= 0.999 * _DMU_MAX or not 1e-5 < i_d < 0.999 * _I_D_MAX:
-        # a window far narrower than dmu: eq. (3) is not determined by it (e ~ e*)
-        i_d = dmu = ei = ed = math.nan
-        fit_note = f"eq. (3) not fitted: the fit hits its bounds over a window of {hi - mu_d:.2g}"
+        i_d = dmu = ei = ed = rms = nan
+        fit_note, status = "too few liquid orbits to fit eq. (3)", "failed"
+    else:
+        mus_ok, vs_ok = np.array([o.mu for o in ok]), np.array([o.v for o in ok])
+        i_d, dmu, ei, ed, rms = fit_eq3(mus_ok, vs_ok, mu_d)
+        fit_range, fit_note = (float(ok[0].mu), float(ok[-1].mu)), "I_d, dmu by a fit of eq. (3)"
+        if dmu >= 0.999 * _DMU_MAX or not 1e-5 < i_d < 0.999 * _I_D_MAX:
+            # a window far narrower than dmu: eq. (3) is not determined by it (e ~ e*)
+            i_d = dmu = ei = ed = nan
+            fit_note = (
+                f"eq. (3) not fitted: the fit hits its bounds over a window of {hi - mu_d:.2g}"
+            )
     return Transitions(
         **base,
         mu_d=mu_d,
@@ -424,11 +413,11 @@ def transitions(
         I_inf_err=i_inf_err,
         I_d_err=ei,
         dmu_err=ed,
-        fit_range=(float(ok[0].mu), float(ok[-1].mu)),
+        fit_range=fit_range,
         fit_points=len(ok),
         fit_rms=rms,
         tol_mu=tol_mu,
-        status="converged",
+        status=status,
         message=(
             f"liquid orbit from the {found.start} start; mu_d, mu_p1 ({p1_end}), mu_inf "
             f"by bisection; {fit_note}"
