@@ -1,0 +1,262 @@
+"""Tests of the three-layer front model (docs/fronts_three_layer.md): gas closures, grain
+interface closures, the solver's invariants (mass of b + h + g, positivity, rest)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from continuum.fronts.gas import GasClosures, gas_closures
+from continuum.fronts.interface import GrainExchange, critical_push
+from continuum.fronts.model import FrontModel, illustrative_rheology
+from continuum.fronts.scenarios import erodible_front
+from continuum.fronts.scheme import Boundaries, Grid, State, solve
+from continuum.fronts.three_layer import GasState, ThreeLayerSolver, solve_three_layer
+
+ALPHA = math.degrees(math.atan(0.3))
+RH = illustrative_rheology(0.0, 0.0)
+GAS = gas_closures(0.0, 0.0, ALPHA)
+
+
+# ---- closures ------------------------------------------------------------------------------
+
+
+def test_derived_gas_defaults() -> None:
+    assert GAS.ejection_speed == pytest.approx(math.sqrt(math.cos(math.radians(ALPHA))) / 0.9991)
+    assert GAS.mu_g == pytest.approx(0.2946)
+    other = gas_closures(0.5, 0.25, ALPHA)
+    assert other.ejection_speed == pytest.approx(GAS.ejection_speed * 0.9991 / 0.668)
+    with pytest.raises(ValueError, match="mu_g"):
+        gas_closures(0.3, 0.1, ALPHA)
+    assert gas_closures(0.3, 0.1, ALPHA, mu_g=0.3, i_inf=1.0).mu_g == 0.3
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [("ejection_speed", 0.0), ("mu_g", -1.0), ("hop_time", math.nan), ("capture", 2.0)],
+)
+def test_gas_parameters_are_checked(name: str, value: float) -> None:
+    kwargs = {"ejection_speed": 1.0, "mu_g": 0.3, name: value}
+    with pytest.raises(ValueError, match=name):
+        GasClosures(**kwargs)
+
+
+def test_ejection_rate_and_its_exact_solution() -> None:
+    mu_inf = RH.mu_inf
+    h = np.array([0.0, 0.3, 1.0, 3.0, 3.0, 0.5])
+    slope = np.array([1.0, mu_inf + 0.2, mu_inf + 0.2, mu_inf + 0.2, mu_inf + 1.0, mu_inf])
+    j = GAS.ejection_rate(h, slope, mu_inf)
+    vg = GAS.ejection_speed
+    assert np.allclose(j, vg * np.minimum(h, 1.0) * np.maximum(slope - mu_inf, 0.0))
+    assert j[0] == 0.0
+    assert j[-1] == 0.0
+    dt = 4.0
+    left = GAS.ejected_after(h, slope, mu_inf, dt)
+    a = vg * np.maximum(slope - mu_inf, 0.0)
+    # closed forms: thin, exponential; thick, linear down to 1 then exponential
+    assert left[1] == pytest.approx(0.3 * math.exp(-a[1] * dt), rel=1e-14)
+    assert left[2] == pytest.approx(math.exp(-a[2] * dt), rel=1e-14)
+    t1 = 2.0 / a[3]
+    assert dt < t1
+    assert left[3] == pytest.approx(3.0 - a[3] * dt, rel=1e-14)
+    t1 = 2.0 / a[4]
+    assert dt > t1
+    assert left[4] == pytest.approx(math.exp(-a[4] * (dt - t1)), rel=1e-12)
+    assert left[0] == 0.0
+    assert left[-1] == 0.5
+    assert np.all((left >= 0.0) & (left <= h))
+    # the ODE itself, by a fine explicit integration of one thick cell
+    hh, n = 3.0, 200_000
+    for _ in range(n):
+        hh -= dt / n * a[4] * min(hh, 1.0)
+    assert left[4] == pytest.approx(hh, rel=1e-4)
+
+
+def test_landing_time_and_hop_length() -> None:
+    c = math.cos(math.radians(ALPHA))
+    v = np.array([0.0, 0.5, 3.0])
+    th = GAS.landing_time(v, c)
+    floor = GAS.i_inf * math.sqrt(c)
+    assert th[0] == pytest.approx(GAS.hop_time * floor / c)
+    assert th[2] == pytest.approx(GAS.hop_time * 3.0 / c)
+    assert GAS.hop_length(np.array([3.0]), c)[0] == pytest.approx(GAS.hop_time * 9.0 / c)
+
+
+def test_critical_push() -> None:
+    mu_s = math.tan(math.pi / 6)
+    assert critical_push(np.array([mu_s, 0.7]), mu_s).tolist() == [0.0, 0.0]
+    vc = critical_push(np.array([0.18, 0.3, 0.5]), mu_s)
+    assert np.all(np.diff(vc) < 0.0)  # a steeper slope needs a weaker push
+    barrier = math.sqrt(1 + 0.18**2) - math.cos(math.pi / 6) - 0.18 * 0.5
+    assert vc[0] == pytest.approx(math.sqrt(2 * barrier))
+
+
+def test_grain_exchange_rates() -> None:
+    x = GrainExchange()
+    mu_s = math.tan(math.pi / 6)
+    h = np.array([0.0, 0.4, 0.75, 2.0, 2.0, 2.0])
+    i = np.array([0.5, 0.5, 0.5, 0.5, 0.1, 0.5])
+    mu_i = np.array([0.3, 0.3, 0.3, 0.3, 0.3, 0.1])
+    ero, dep = x.rates(h, i, mu_i, np.full(6, 0.18), np.full(6, mu_s), np.ones(6))
+    vc = float(critical_push(np.array([0.3]), mu_s)[0])
+    assert ero[0] == 0.0
+    assert ero[1] == 0.0
+    assert ero[2] == pytest.approx(0.5 * (0.5 - vc))  # on the ramp
+    assert ero[3] == pytest.approx(0.5 - vc)
+    assert ero[4] == 0.0  # kick slower than the critical push
+    assert ero[5] == 0.0
+    assert dep[5] > 0.0
+    tau0 = math.sqrt(2 * (1 - math.cos(math.pi / 6)))
+    assert dep[5] == pytest.approx(0.08 / (tau0 * 0.08 + 0.5))
+    assert np.all(dep[:5] == 0.0)
+    with pytest.raises(ValueError, match="erosion_thickness"):
+        GrainExchange(erosion_thickness=0.0)
+
+
+# ---- solver invariants ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("interface", [None, GrainExchange()], ids=["today", "grain"])
+def test_mass_and_positivity_of_three_layers(seed: int, interface: GrainExchange | None) -> None:
+    rng = np.random.default_rng(seed)
+    m = FrontModel(RH, ALPHA, erosion_speed=rng.uniform(0.0, 3.0))
+    g = Grid(120.0, 240)
+    h0 = np.where(rng.random(g.cells) < 0.2, rng.uniform(0.0, 6.0, g.cells), 0.0)
+    u0 = rng.normal(0.0, 1.0, g.cells)
+    b0 = rng.uniform(0.0, 3.0) + np.zeros(g.cells)
+    g0 = np.where(rng.random(g.cells) < 0.1, rng.uniform(0.0, 0.5, g.cells), 0.0)
+    v0 = rng.normal(0.0, 2.0, g.cells)
+    run = solve_three_layer(
+        m,
+        g,
+        h0,
+        u0,
+        b0,
+        40.0,
+        gas=GAS,
+        interface=interface,
+        g0=g0,
+        v0=v0,
+        boundaries=Boundaries("outflow", "outflow"),
+        n_snapshots=5,
+    )
+    assert run.status == 0
+    assert run.mass_error < 1e-12
+    assert run.min_h >= 0.0
+    assert np.all(run.b >= 0.0)
+    assert np.all(run.diagnostics["g"] >= 0.0)
+    assert run.diagnostics["ejected"][-1] > 0.0  # the random state has steep surfaces
+
+
+def test_mass_with_inflow_and_outflow() -> None:
+    m = FrontModel(RH, ALPHA)
+    grid = Grid(100.0, 200)
+    bc = Boundaries(left="inflow", right="outflow", h_in=2.0, u_in=float(m.steady_speed(2.0)))
+    run = solve_three_layer(
+        m,
+        grid,
+        np.zeros(200),
+        np.zeros(200),
+        np.full(200, 5.0),
+        80.0,
+        gas=GAS,
+        interface=GrainExchange(),
+        boundaries=bc,
+        n_snapshots=5,
+    )
+    assert run.inflow > 0.0
+    assert run.outflow > 0.0
+    assert run.mass_error < 1e-12
+    assert run.diagnostics["ejected"][-1] > 0.0
+
+
+@pytest.mark.parametrize("interface", [None, GrainExchange()], ids=["today", "grain"])
+def test_pile_below_threshold_stays_bitwise_at_rest(interface: GrainExchange | None) -> None:
+    m = FrontModel(RH, ALPHA)
+    g = Grid(100.0, 200)
+    heap = np.clip(10.0 - 0.2 * np.abs(g.x - 50.0), 0.0, None)
+    b0 = 5.0 + heap
+    z = np.zeros(g.cells)
+    run = solve_three_layer(m, g, z, z, b0, 200.0, gas=GAS, interface=interface, n_snapshots=3)
+    assert np.array_equal(run.b[-1], b0)
+    assert np.all(run.h[-1] == 0.0)
+    assert np.all(run.diagnostics["g"] == 0.0)
+
+
+def test_gas_accelerates_at_the_gas_friction_and_lands() -> None:
+    # a gas slab on a bare rigid base (h = b = 0, surface slope tan(alpha)), wall-free
+    m = FrontModel(RH, ALPHA)
+    grid = Grid(100.0, 100)
+    solver = ThreeLayerSolver(m, grid, GAS, Boundaries("outflow", "outflow"))
+    c = m.g_normal
+    s = State(np.zeros(100), np.zeros(100), np.zeros(100))
+    gs = GasState(np.full(100, 0.1), np.full(100, 0.1 * 2.0))
+    dt = 0.01
+    solver._gas_friction(s, gs, dt)
+    v = gs.velocity()
+    assert np.allclose(v, 2.0 + dt * c * (m.tan_alpha - GAS.mu_g), rtol=1e-14)
+    th = float(GAS.landing_time(np.array([v[50]]), c)[0])
+    g_before = gs.g.copy()
+    landed = solver._land(s, gs, dt)
+    assert gs.g[50] == pytest.approx(g_before[50] * math.exp(-dt / th), rel=1e-13)
+    assert s.h[50] == pytest.approx(g_before[50] - gs.g[50], rel=1e-13)
+    assert s.q[50] == pytest.approx(s.h[50] * v[50], rel=1e-13)  # landed with its momentum
+    assert landed == pytest.approx(float(np.sum(s.h)) * grid.dx)
+    # a slow gas below mu_g stops (Coulomb) in one step if dt g' mu_g exceeds its speed
+    gs2 = GasState(np.full(100, 0.1), np.full(100, 0.1 * 1e-3))
+    flat = ThreeLayerSolver(FrontModel(RH, 0.0), grid, GAS)
+    flat._gas_friction(s, gs2, 0.1)
+    assert np.all(gs2.qg == 0.0)
+
+
+def test_gas_transport_is_upwind_and_conservative() -> None:
+    m = FrontModel(RH, ALPHA)
+    grid = Grid(10.0, 10)
+    solver = ThreeLayerSolver(m, grid, GAS, Boundaries("wall", "wall"))
+    g = np.zeros(10)
+    g[3] = 1.0
+    gs = GasState(g, g * 2.0)
+    out = solver._transport(gs, 0.25)  # |v| dt / dx = 0.5
+    assert out == 0.0
+    assert gs.g[3] == pytest.approx(0.5)
+    assert gs.g[4] == pytest.approx(0.5)
+    assert np.allclose(gs.velocity()[3:5], 2.0)
+    assert float(np.sum(gs.g)) == pytest.approx(1.0, rel=1e-15)
+
+
+# ---- today's model is kept ------------------------------------------------------------------
+
+
+def test_ejection_off_is_todays_model_bit_for_bit() -> None:
+    # numbers from main (commit 1bb6931) before the three-layer work
+    r = erodible_front(RH, alpha_deg=18.0, cells=200, length=200.0, t_end=60.0, n_snapshots=5)
+    assert float(np.sum(r.run.h[-1])) == 203.25502091065587
+    assert float(np.sum(r.run.b[-1])) == 871.9018311509928
+    assert float(r.measurement.x_front[-1]) == 64.01700478906204
+    assert r.run.steps == 352
+    assert "g" not in r.run.diagnostics
+
+
+def test_three_layer_without_ejection_equals_todays_solver() -> None:
+    # with a vanishing ejection speed the three-layer solver is today's, up to the tiny
+    # ejection at the release edges (steeper than mu_inf there)
+    m = FrontModel(RH, 5.0, erosion_speed=0.0)
+    grid = Grid(60.0, 120)
+    h0 = np.where(np.abs(grid.x - 30) < 5, 0.5, 0.0)
+    today = solve(m, grid, h0, np.full(120, 0.1), np.zeros(120), 5.0, n_snapshots=3)
+    three = solve_three_layer(
+        m,
+        grid,
+        h0,
+        np.full(120, 0.1),
+        np.zeros(120),
+        5.0,
+        gas=GasClosures(ejection_speed=1e-12, mu_g=0.3),
+        n_snapshots=3,
+    )
+    assert np.max(np.abs(today.h - three.h)) < 1e-10
+    assert np.max(np.abs(today.b - three.b)) < 1e-10
+    assert three.diagnostics["ejected"][-1] < 1e-10
