@@ -22,9 +22,12 @@ from typing import Literal
 
 import numpy as np
 
+from continuum.fronts.gas import GasClosures
+from continuum.fronts.interface import GrainExchange
 from continuum.fronts.measure import FrontMeasurement, measure_front
 from continuum.fronts.model import FrontModel, FrontRheology
 from continuum.fronts.scheme import Boundaries, FrontRun, Grid, SchemeOptions, solve
+from continuum.fronts.three_layer import gas_summary, solve_three_layer
 from continuum.fronts.wave import TravellingWave, travelling_wave
 
 Trigger = Literal["feed", "release"]
@@ -72,10 +75,34 @@ class ScenarioResult:
             out["mu_d_bed"] = mu_d_bed
             out["atan_mu_d_bed_deg"] = math.degrees(math.atan(mu_d_bed))
         out["retries"] = self.run.retries
+        out.update(gas_summary(self.run))
+        out["exchange_number"] = exchange_number(self)
         if self.wave is not None:
             out["wave_speed"] = self.wave.c
             out["shape_error"] = self.shape_error if math.isfinite(self.shape_error) else None
         return out
+
+
+def exchange_number(result: ScenarioResult) -> float:
+    """Ex = front speed / exchange speed (docs/fronts_three_layer.md, section 3.4).
+
+    The exchange speed is V_e for today's closure and k_x sqrt(phi g' (h_ref + 1) / N)
+    for the grain closures, h_ref the largest dense thickness of the last snapshot used by
+    the measurement. NaN without exchange (V_e = 0, k_x = 0) or without a front speed.
+    """
+    speed = result.measurement.front_speed
+    itf = result.setup.get("interface_factor")
+    m = result.model
+    if isinstance(itf, float):
+        found = np.nonzero(np.isfinite(result.measurement.x_tip))[0]
+        last = int(found[-1]) if found.size else result.run.h.shape[0] - 1
+        h_ref = float(np.max(result.run.h[last]))
+        vx = itf * math.sqrt(m.phi * m.g_normal * (h_ref + 1.0) / m.n_eff)
+    else:
+        vx = m.erosion_speed
+    if not (vx > 0.0 and math.isfinite(speed)):
+        return math.nan
+    return float(speed / vx)
 
 
 def shape_error(run: FrontRun, wave: TravellingWave, k: int = -1) -> float:
@@ -176,6 +203,8 @@ def erodible_front(
     options: SchemeOptions | None = None,
     n_snapshots: int = 41,
     progress: Callable[[float, float], None] | None = None,
+    ejection: GasClosures | None = None,
+    interface: GrainExchange | None = None,
     **model_kwargs: float | str,
 ) -> ScenarioResult:
     """Scenario 2: avalanche on a static layer of thickness ``bed`` (d), fed or triggered.
@@ -184,7 +213,15 @@ def erodible_front(
     enters at x = 0 on top of the layer. ``"release"``: the top ``release_depth``
     of the layer over x in [0.05 L, 0.05 L + release_length] is set flowing at
     rest, the left end is a wall.
+
+    ``ejection``: the gas closures of the three-layer model
+    (docs/fronts_three_layer.md); None (default) is today's two-layer model, run by
+    today's solver. ``interface``: the grain exchange closures (ejection on only);
+    None keeps today's exchange E of :meth:`FrontModel.exchange_rate`.
     """
+    if interface is not None and ejection is None:
+        msg = "interface closures need ejection: give ejection=GasClosures(...) too"
+        raise ValueError(msg)
     model = FrontModel(rheology, alpha_deg, erosion_speed=erosion_speed, **model_kwargs)  # type: ignore[arg-type]
     t = model.tan_alpha
     mu_d_bed = float(rheology.mu_d(np.array([bed]))[0])
@@ -216,18 +253,34 @@ def erodible_front(
     else:
         msg = f"trigger={trigger!r} is not valid: choose 'feed' or 'release'"
         raise ValueError(msg)
-    run = solve(
-        model,
-        grid,
-        h0,
-        np.zeros(cells),
-        b0,
-        t_end,
-        boundaries=bc,
-        options=options,
-        n_snapshots=n_snapshots,
-        progress=progress,
-    )
+    if ejection is None:
+        run = solve(
+            model,
+            grid,
+            h0,
+            np.zeros(cells),
+            b0,
+            t_end,
+            boundaries=bc,
+            options=options,
+            n_snapshots=n_snapshots,
+            progress=progress,
+        )
+    else:
+        run = solve_three_layer(
+            model,
+            grid,
+            h0,
+            np.zeros(cells),
+            b0,
+            t_end,
+            gas=ejection,
+            interface=interface,
+            boundaries=bc,
+            options=options,
+            n_snapshots=n_snapshots,
+            progress=progress,
+        )
     meas = measure_front(run)
     setup = {
         "alpha_deg": alpha_deg,
@@ -241,6 +294,16 @@ def erodible_front(
     }
     if trigger == "feed":
         setup["h_in"] = h_in
+    setup["ejection"] = "off" if ejection is None else "on"
+    if ejection is not None:
+        setup["ejection_speed"] = ejection.ejection_speed
+        setup["mu_g"] = ejection.mu_g
+        setup["hop_time"] = ejection.hop_time
+        setup["capture"] = ejection.capture
+        setup["interface"] = "today" if interface is None else "grain"
+    if interface is not None:
+        setup["interface_factor"] = float(interface.factor)
+        setup["erosion_thickness"] = float(interface.erosion_thickness)
     return ScenarioResult(
         "erodible", model, run, meas, None, math.nan, setup, run.status, run.message
     )

@@ -15,6 +15,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from continuum.fronts.gas import GAS_TABLE, GasClosures, gas_closures
+from continuum.fronts.interface import GrainExchange
 from continuum.fronts.model import ILLUSTRATIVE, FrontRheology, params_from_grain
 from continuum.fronts.scenarios import ScenarioResult, erodible_front, rigid_front
 from continuum.fronts.scheme import SchemeOptions
@@ -86,6 +88,17 @@ UNITS: dict[str, str] = {
     "atan_mu_d_bed_deg": "deg",
     "wave_speed": _V,
     "shape_error": _1,
+    "ejection_speed": _V,
+    "mu_g": _1,
+    "hop_time": "grain time per grain velocity",
+    "capture": _1,
+    "interface_factor": _1,
+    "erosion_thickness": _L,
+    "gas_mass": "d^2",
+    "ejected_mass": "d^2",
+    "landed_mass": "d^2",
+    "ejected_flux": "d^2 / sqrt(d/g)",
+    "exchange_number": _1,
 }
 _ECHOED = ("alpha_deg", "h_inf", "bed", "h_in", "length", "t_end", "erosion_speed")
 
@@ -162,6 +175,50 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="erodible: interface stress ratio, load-weighted (stress) or the "
         "bed slope alone (slope, BCRE) (stress)",
     )
+    gx = p.add_argument_group(
+        "three-layer model (docs/fronts_three_layer.md; erodible scenario only)"
+    )
+    gx.add_argument(
+        "--ejection",
+        choices=("on", "off"),
+        default="off",
+        help="gas layer of grains ejected above mu_inf (on) or today's two-layer model (off)",
+    )
+    gx.add_argument(
+        "--ejection-speed",
+        type=float,
+        metavar="V_G",
+        help="V_g in sqrt(g d) (default sqrt(cos alpha) / I_inf of the grain)",
+    )
+    stored = ", ".join(f"({e:g}, {f:g})" for e, f in GAS_TABLE)
+    gx.add_argument("--mu-g", type=float, help=f"gas friction (default: stored for {stored})")
+    gx.add_argument(
+        "--hop-time", type=float, help="flight time per unit launch speed, grain units (0.436)"
+    )
+    gx.add_argument(
+        "--capture", type=float, default=1.0, help="capture probability per hop (1, not derived)"
+    )
+    gx.add_argument(
+        "--i-inf", type=float, help="liquid speed at mu_inf, grain units (default: stored)"
+    )
+    gx.add_argument(
+        "--interface",
+        choices=("grain", "today"),
+        default="grain",
+        help="with --ejection on: grain exchange closures (grain) or today's E (today)",
+    )
+    gx.add_argument(
+        "--exchange-factor",
+        type=float,
+        default=1.0,
+        help="multiplier k_x of the grain deposition and erosion rates (1)",
+    )
+    gx.add_argument(
+        "--erosion-thickness",
+        type=float,
+        default=1.0,
+        help="h_e in d: thinner layers erode less, below h_e/2 not at all (1, not derived)",
+    )
     n = p.add_argument_group("numerics")
     n.add_argument("--cfl", type=float, default=0.4, help="Courant number (0.4)")
     n.add_argument("--order", type=int, choices=(1, 2), default=2, help="spatial order (2)")
@@ -187,6 +244,25 @@ def rheology_from_args(args: argparse.Namespace) -> FrontRheology:
     return FrontRheology(
         ExponentialLaw(mu_d, dmu, i_d), mu_inf, thickness_from_args(args), mu_s=mu_s
     )
+
+
+def ejection_from_args(args: argparse.Namespace) -> tuple[GasClosures | None, GrainExchange | None]:
+    """The gas and interface closures of ``--ejection on`` (None, None when off)."""
+    if args.ejection == "off":
+        return None, None
+    gas = gas_closures(
+        args.e,
+        args.f,
+        args.alpha,
+        ejection_speed=args.ejection_speed,
+        mu_g=args.mu_g,
+        hop_time=args.hop_time,
+        capture=args.capture,
+        i_inf=args.i_inf,
+    )
+    if args.interface == "today":
+        return gas, None
+    return gas, GrainExchange(erosion_thickness=args.erosion_thickness, factor=args.exchange_factor)
 
 
 def write_csv(result: ScenarioResult, path: str | Path) -> Path:
@@ -238,6 +314,9 @@ def run(args: argparse.Namespace) -> int:
         # the scheme reports progress(t, t_end) at every stored snapshot
         common = {"options": opts, "n_snapshots": args.snapshots, "progress": bar}
         if args.scenario == "rigid":
+            if args.ejection == "on":
+                msg = "ejection=on is implemented for --scenario erodible only"
+                raise ValueError(msg)
             length = 200.0 if args.length is None else args.length
             cells = int(2 * length) if args.cells is None else args.cells
             result = rigid_front(
@@ -253,6 +332,7 @@ def run(args: argparse.Namespace) -> int:
             length = 400.0 if args.length is None else args.length
             cells = int(2 * length) if args.cells is None else args.cells
             t_end = 300.0 if args.t_end is None else args.t_end
+            gas, interface = ejection_from_args(args)
             result = erodible_front(
                 rheology,
                 alpha_deg=args.alpha,
@@ -263,6 +343,8 @@ def run(args: argparse.Namespace) -> int:
                 length=length,
                 cells=cells,
                 t_end=t_end,
+                ejection=gas,
+                interface=interface,
                 **common,
             )
     return _report(args, result)

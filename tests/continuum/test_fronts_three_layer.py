@@ -260,3 +260,50 @@ def test_three_layer_without_ejection_equals_todays_solver() -> None:
     assert np.max(np.abs(today.h - three.h)) < 1e-10
     assert np.max(np.abs(today.b - three.b)) < 1e-10
     assert three.diagnostics["ejected"][-1] < 1e-10
+
+
+# ---- scenario and CLI -----------------------------------------------------------------------
+
+
+def test_erodible_scenario_with_ejection_reports_the_gas() -> None:
+    res = erodible_front(
+        RH,
+        alpha_deg=ALPHA,
+        cells=100,
+        length=100.0,
+        t_end=40.0,
+        n_snapshots=5,
+        ejection=GAS,
+        interface=GrainExchange(),
+    )
+    s = res.summary()
+    assert res.run.mass_error < 1e-12
+    assert s["ejection"] == "on"
+    assert s["interface"] == "grain"
+    assert s["ejected_mass"] > 0.0
+    assert s["landed_mass"] > 0.0
+    assert s["gas_mass"] >= 0.0
+    assert "exchange_number" in s
+    with pytest.raises(ValueError, match="interface"):
+        erodible_front(RH, alpha_deg=ALPHA, cells=50, t_end=1.0, interface=GrainExchange())
+
+
+def test_cli_front_ejection(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from granflow.cli import main
+
+    args = ["front", "--scenario", "erodible", "--cells", "100", "--length", "100"]
+    args += ["--t-end", "30", "--snapshots", "4", "--json", "--quiet"]
+    assert main([*args, "--ejection", "on", "--ejection-speed", "2.0"]) == 0
+    on = json.loads(capsys.readouterr().out)
+    assert on["ejection"] == "on"
+    assert on["ejection_speed"] == 2.0
+    assert on["ejected_mass"] > 0.0
+    assert on["mass_error"] < 1e-12
+    assert main(args) == 0
+    off = json.loads(capsys.readouterr().out)
+    assert off["ejection"] == "off"
+    assert off["ejected_mass"] == 0.0
+    assert main(["front", "--scenario", "rigid", "--ejection", "on", "--quiet"]) == 2
+    assert "erodible" in capsys.readouterr().err
