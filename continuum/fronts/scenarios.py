@@ -138,12 +138,14 @@ def rigid_front(
     options: SchemeOptions | None = None,
     n_snapshots: int = 41,
     progress: Callable[[float, float], None] | None = None,
+    ejection: GasClosures | None = None,
     **model_kwargs: float | str,
 ) -> ScenarioResult:
     """Scenario 1: front fed with the uniform flow of thickness ``h_inf`` (d) on a rigid incline.
 
     The flow initially fills x < 0.1 L; ``t_end`` defaults to the time for the
-    front to cross 0.8 of the domain at the wave speed.
+    front to cross 0.8 of the domain at the wave speed. ``ejection``: run the
+    three-layer model with these gas closures (None: today's solver).
     """
     model = FrontModel(rheology, alpha_deg, erosion_speed=0.0, **model_kwargs)  # type: ignore[arg-type]
     grid = Grid(length, cells)
@@ -159,18 +161,34 @@ def rigid_front(
     x = grid.x
     h0 = np.where(x < 0.1 * length, h_inf, 0.0)
     u0 = np.where(x < 0.1 * length, c, 0.0)
-    run = solve(
-        model,
-        grid,
-        h0,
-        u0,
-        np.zeros(cells),
-        t_end,
-        boundaries=Boundaries(left="inflow", right="outflow", h_in=h_inf, u_in=c),
-        options=options,
-        n_snapshots=n_snapshots,
-        progress=progress,
-    )
+    bc = Boundaries(left="inflow", right="outflow", h_in=h_inf, u_in=c)
+    if ejection is None:
+        run = solve(
+            model,
+            grid,
+            h0,
+            u0,
+            np.zeros(cells),
+            t_end,
+            boundaries=bc,
+            options=options,
+            n_snapshots=n_snapshots,
+            progress=progress,
+        )
+    else:
+        run = solve_three_layer(
+            model,
+            grid,
+            h0,
+            u0,
+            np.zeros(cells),
+            t_end,
+            gas=ejection,
+            boundaries=bc,
+            options=options,
+            n_snapshots=n_snapshots,
+            progress=progress,
+        )
     meas = measure_front(run, h_ref=h_inf)
     wave = travelling_wave(model, h_inf)
     err = shape_error(run, wave)
@@ -181,7 +199,11 @@ def rigid_front(
         "cells": cells,
         "t_end": t_end,
         "dx": grid.dx,
+        "ejection": "off" if ejection is None else "on",
     }
+    if ejection is not None:
+        setup["ejection_speed"] = ejection.ejection_speed
+        setup["mu_g"] = ejection.mu_g
     status = max(run.status, wave.status)
     message = f"run: {run.message}; travelling wave: {wave.message}"
     return ScenarioResult("rigid", model, run, meas, wave, err, setup, status, message)

@@ -307,3 +307,18 @@ def test_cli_front_ejection(capsys: pytest.CaptureFixture[str]) -> None:
     assert off["ejected_mass"] == 0.0
     assert main(["front", "--scenario", "rigid", "--ejection", "on", "--quiet"]) == 2
     assert "erodible" in capsys.readouterr().err
+
+
+def test_rigid_front_with_ejection_keeps_the_travelling_wave() -> None:
+    # the cap already holds the tip at mu_inf: ejecting the excess changes the front by
+    # less than 0.1 deg and keeps the shape within 1 % of the travelling wave
+    from continuum.fronts.scenarios import rigid_front
+
+    off = rigid_front(RH, alpha_deg=ALPHA, cells=800)
+    on = rigid_front(RH, alpha_deg=ALPHA, cells=800, ejection=GAS)
+    assert on.summary()["ejected_mass"] > 0.0
+    assert on.run.mass_error < 1e-12
+    assert on.shape_error < 0.01
+    assert on.measurement.front_speed == pytest.approx(on.wave.c, rel=0.01)
+    assert abs(on.measurement.front_slope_deg - off.measurement.front_slope_deg) < 0.1
+    assert abs(on.measurement.front_slope_deg - math.degrees(math.atan(RH.mu_inf))) < 1.0
