@@ -93,7 +93,9 @@ class GrainExchange:
     ) -> tuple[Array, Array]:
         """(E, D) in d per sqrt(d/g), both >= 0, never both > 0; 0 where h <= 0.
 
-        ``inertial`` is I of the layer (finite), ``unit_speed`` U_b(h) (sqrt(g d)).
+        ``inertial`` is the speed of the interface grain in units of ``unit_speed``
+        U_b(h) (sqrt(g d)): I for a thick layer (the solver passes the kick speed of
+        :func:`continuum.fronts.three_layer.kick_speed`).
         """
         hh = np.asarray(h, dtype=float)
         i = np.asarray(inertial, dtype=float)

@@ -98,7 +98,8 @@ class ThreeLayerSolver(Solver):
 
     def _grain_exchange(self, s: State, dt: float) -> None:
         """Erosion E and deposition D of :class:`GrainExchange`, rates frozen over dt,
-        clipped to the bed (E) and the layer (D): the exact solution of d_t h = E - D."""
+        clipped to the bed (E) and the layer (D): the exact solution of d_t h = E - D.
+        The interface grain moves at the kick speed of :func:`kick_speed`."""
         assert self.interface is not None
         m, rh = self.model, self.model.rheology
         wet = s.h > 0.0
@@ -111,7 +112,8 @@ class ThreeLayerSolver(Solver):
         mu_b = m.basal_friction(s.h, w)
         mu_i = m.interface_stress_ratio(s.h, mu_b, self._bed_slope(s.b))
         ub = np.sqrt(m.phi * self.g * (np.maximum(s.h, 0.0) + 1.0) / m.n_eff)
-        ero, dep = self.interface.rates(s.h, i, mu_i, rh.mu_d(s.h), rh.mu_s_of(s.b), ub)
+        k = kick_speed(s.h, i)
+        ero, dep = self.interface.rates(s.h, k, mu_i, rh.mu_d(s.h), rh.mu_s_of(s.b), ub)
         ero = np.where(wet, np.minimum(ero * dt, s.b), 0.0)
         dep = np.where(wet, np.minimum(dep * dt, s.h), 0.0)
         h_new = s.h + ero - dep
@@ -208,6 +210,22 @@ class ThreeLayerSolver(Solver):
         self._gas_friction(out, g, dt_used)
         gf.landed = self._land(out, g, dt_used)
         return out, g, dt_used, fluxes, gf
+
+
+def kick_speed(h: Array, inertial: Array) -> Array:
+    r"""Speed of the grain one diameter above the bed (the top grain if h < d), in the
+    bed grain's velocity unit U_b(h) = sqrt(phi g' (h + 1) / N).
+
+    From the steady profile of the layer (modified pressure, fronts.md section 2),
+    :math:`u(z) = \tfrac23 I \sqrt{\phi g'/N}[(h+1)^{3/2} - (h+1-z)^{3/2}]` at
+    z = min(h, 1): k = u(z) / U_b. k -> I for h >> d (the shear rate times d), k -> I h
+    (twice the mean speed over U_b) for h << d: a thin fast layer kicks at its own speed,
+    not at its diverging inertial number.
+    """
+    hh = np.maximum(np.asarray(h, dtype=float), 0.0)
+    z = np.minimum(hh, 1.0)
+    p1 = hh + 1.0
+    return (2.0 / 3.0) * inertial * (p1**1.5 - (p1 - z) ** 1.5) / np.sqrt(p1)
 
 
 def total_mass3(s: State, gs: GasState, dx: float) -> float:

@@ -322,3 +322,15 @@ def test_rigid_front_with_ejection_keeps_the_travelling_wave() -> None:
     assert on.measurement.front_speed == pytest.approx(on.wave.c, rel=0.01)
     assert abs(on.measurement.front_slope_deg - off.measurement.front_slope_deg) < 0.1
     assert abs(on.measurement.front_slope_deg - math.degrees(math.atan(RH.mu_inf))) < 1.0
+
+
+def test_kick_speed_limits() -> None:
+    from continuum.fronts.model import shape_function
+    from continuum.fronts.three_layer import kick_speed
+
+    i = np.array([0.7])
+    # thick layer: the shear rate at the base times d, I in the bed grain's unit
+    assert kick_speed(np.array([1e6]), i)[0] == pytest.approx(0.7, rel=1e-5)
+    # thin layer: twice the mean speed I G(h) sqrt(phi g'/N), over U_b = sqrt(phi g'/N)
+    h = np.array([1e-4])
+    assert kick_speed(h, i)[0] == pytest.approx(2 * 0.7 * shape_function(h)[0], rel=1e-3)
