@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from continuum.fronts.gas import GAS_TABLE, GasClosures, gas_closures
+from continuum.fronts.heap import heap_fill
 from continuum.fronts.interface import GrainExchange
 from continuum.fronts.model import ILLUSTRATIVE, FrontRheology, params_from_grain
 from continuum.fronts.scenarios import ScenarioResult, erodible_front, rigid_front
@@ -99,7 +100,15 @@ UNITS: dict[str, str] = {
     "landed_mass": "d^2",
     "ejected_flux": "d^2 / sqrt(d/g)",
     "exchange_number": _1,
+    "u_in": _V,
+    "heap_slope_tan": _1,
+    "heap_slope_deg": "deg",
+    "heap_slope_geometric_deg": "deg",
+    "heap_slope_cells": _1,
+    "heap_slope_drift_deg": "deg",
+    "heap_height": _L,
 }
+_ALPHA_DEFAULT = math.degrees(math.atan(0.3))
 _ECHOED = ("alpha_deg", "h_inf", "bed", "h_in", "length", "t_end", "erosion_speed")
 
 
@@ -115,13 +124,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog=_FRONT_EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--scenario", choices=("rigid", "erodible"), required=True)
+    p.add_argument("--scenario", choices=("rigid", "erodible", "heap"), required=True)
     p.add_argument(
         "--alpha",
         type=float,
-        default=math.degrees(math.atan(0.3)),
+        default=None,
         metavar="DEG",
-        help="incline angle in degrees (default atan 0.3 = %(default).2f)",
+        help=f"incline angle in degrees (default atan 0.3 = {_ALPHA_DEFAULT:.2f}; heap: 0)",
     )
     p.add_argument(
         "--length",
@@ -161,7 +170,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="feed",
         help="erodible: feed at the top or release a surface patch (feed)",
     )
-    s.add_argument("--h-in", type=float, default=2.0, help="erodible feed: thickness in d (2)")
+    s.add_argument(
+        "--h-in", type=float, default=None, help="erodible feed: thickness in d (2; heap: 1)"
+    )
+    s.add_argument("--u-in", type=float, default=1.0, help="heap feed: speed in sqrt(g d) (1)")
     s.add_argument(
         "--erosion-speed",
         type=float,
@@ -301,6 +313,11 @@ def _text(summary: dict[str, object]) -> str:
         f" (atan mu_d = {fmt('atan_mu_d_deg', ' deg')})",
         f"  mass error {fmt('mass_error')}, min h {fmt('min_h')}",
     ]
+    if "heap_slope_deg" in summary:
+        lines.append(
+            f"  heap static slope {fmt('heap_slope_deg', ' deg')}"
+            f" (drift {fmt('heap_slope_drift_deg', ' deg')}, height {fmt('heap_height', ' d')})"
+        )
     if "shape_error" in summary:
         lines.append(f"  front shape vs travelling wave: max error {fmt('shape_error')} h_inf")
     lines.append(f"  measurement {summary['measure_status']}: {summary['measure_message']}")
@@ -308,6 +325,10 @@ def _text(summary: dict[str, object]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.alpha is None:
+        args.alpha = 0.0 if args.scenario == "heap" else _ALPHA_DEFAULT
+    if args.h_in is None:
+        args.h_in = 1.0 if args.scenario == "heap" else 2.0
     rheology = rheology_from_args(args)
     opts = SchemeOptions(cfl=args.cfl, order=args.order)
     with TimeProgress(None, f"front {args.scenario}", args.quiet, unit="sqrt(d/g)") as bar:
@@ -326,6 +347,24 @@ def run(args: argparse.Namespace) -> int:
                 length=length,
                 cells=cells,
                 t_end=args.t_end,
+                **common,
+            )
+        elif args.scenario == "heap":
+            length = 150.0 if args.length is None else args.length
+            cells = int(2 * length) if args.cells is None else args.cells
+            t_end = 400.0 if args.t_end is None else args.t_end
+            gas, interface = ejection_from_args(args)
+            result = heap_fill(
+                rheology,
+                alpha_deg=args.alpha,
+                h_in=args.h_in,
+                u_in=args.u_in,
+                erosion_speed=args.erosion_speed,
+                length=length,
+                cells=cells,
+                t_end=t_end,
+                ejection=gas,
+                interface=interface,
                 **common,
             )
         else:

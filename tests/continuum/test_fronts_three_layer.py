@@ -334,3 +334,19 @@ def test_kick_speed_limits() -> None:
     # thin layer: twice the mean speed I G(h) sqrt(phi g'/N), over U_b = sqrt(phi g'/N)
     h = np.array([1e-4])
     assert kick_speed(h, i)[0] == pytest.approx(2 * 0.7 * shape_function(h)[0], rel=1e-3)
+
+
+@pytest.mark.parametrize("on", [False, True], ids=["off", "on"])
+def test_heap_fill_builds_a_static_flank_below_mu_d(on: bool) -> None:
+    from continuum.fronts.heap import heap_fill
+
+    kw = {"ejection": gas_closures(0.0, 0.0, 0.0), "interface": GrainExchange()} if on else {}
+    res = heap_fill(RH, t_end=120.0, cells=200, length=100.0, n_snapshots=7, **kw)
+    s = res.setup
+    assert res.run.mass_error < 1e-12
+    assert s["heap_height"] > 2.0
+    assert s["heap_slope_cells"] >= 3
+    # the static flank lies below the liquid's end at mu_d and above the flat base
+    assert 2.0 < s["heap_slope_deg"] < math.degrees(math.atan(RH.law.mu_min))
+    with pytest.raises(ValueError, match="alpha_deg"):
+        heap_fill(RH, alpha_deg=15.0, t_end=1.0)
