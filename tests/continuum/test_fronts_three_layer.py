@@ -350,3 +350,24 @@ def test_heap_fill_builds_a_static_flank_below_mu_d(on: bool) -> None:
     assert 2.0 < s["heap_slope_deg"] < math.degrees(math.atan(RH.law.mu_min))
     with pytest.raises(ValueError, match="alpha_deg"):
         heap_fill(RH, alpha_deg=15.0, t_end=1.0)
+
+
+def test_critical_push_matches_the_single_grain() -> None:
+    # the energy-barrier v_c against pushes of the single grain (e = f = 0) out of the hollow,
+    # tangent to the next grain (core_grain.orbits.push_state): bisected escape threshold
+    from core_grain.integrator import simulate
+    from core_grain.orbits import push_state
+    from core_grain.params import GrainParams
+
+    def escapes(mu: float, v: float) -> bool:
+        p = GrainParams(mu=mu, e=0.0, f=0.0)
+        x0, y0, vx, vy = push_state(p, v)
+        return simulate(p, x0, y0, vx, vy, 0.0, t_end=8.0).final[0] > p.lam
+
+    for mu in (0.2, 0.4):
+        lo, hi = 0.0, 1.0
+        for _ in range(16):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if escapes(mu, mid) else (mid, hi)
+        vc = float(critical_push(np.array([mu]), math.tan(math.pi / 6))[0])
+        assert vc == pytest.approx(hi, abs=1e-3)
