@@ -125,7 +125,6 @@ def heap_fill(
         "t_end": t_end,
         "dx": grid.dx,
         "erosion_speed": erosion_speed,
-        "ejection": "off" if ejection is None else "on",
         "heap_slope_tan": tan_last,
         "heap_slope_deg": deg(tan_last),
         "heap_slope_geometric_deg": geom,
@@ -134,6 +133,7 @@ def heap_fill(
         "heap_height": float(np.max(run.b[-1])),
     }
     if ejection is not None:
+        setup["ejection"] = "on"
         setup["interface"] = "today" if interface is None else "grain"
         setup["ejection_speed"] = ejection.ejection_speed
         setup["mu_g"] = ejection.mu_g

@@ -75,8 +75,9 @@ class ScenarioResult:
             out["mu_d_bed"] = mu_d_bed
             out["atan_mu_d_bed_deg"] = math.degrees(math.atan(mu_d_bed))
         out["retries"] = self.run.retries
-        out.update(gas_summary(self.run))
-        out["exchange_number"] = exchange_number(self)
+        if "g" in self.run.diagnostics:  # three-layer run (ejection on)
+            out.update(gas_summary(self.run))
+            out["exchange_number"] = exchange_number(self)
         if self.wave is not None:
             out["wave_speed"] = self.wave.c
             out["shape_error"] = self.shape_error if math.isfinite(self.shape_error) else None
@@ -199,9 +200,9 @@ def rigid_front(
         "cells": cells,
         "t_end": t_end,
         "dx": grid.dx,
-        "ejection": "off" if ejection is None else "on",
     }
     if ejection is not None:
+        setup["ejection"] = "on"
         setup["ejection_speed"] = ejection.ejection_speed
         setup["mu_g"] = ejection.mu_g
     status = max(run.status, wave.status)
@@ -316,8 +317,8 @@ def erodible_front(
     }
     if trigger == "feed":
         setup["h_in"] = h_in
-    setup["ejection"] = "off" if ejection is None else "on"
     if ejection is not None:
+        setup["ejection"] = "on"
         setup["ejection_speed"] = ejection.ejection_speed
         setup["mu_g"] = ejection.mu_g
         setup["hop_time"] = ejection.hop_time

@@ -303,8 +303,9 @@ def test_cli_front_ejection(capsys: pytest.CaptureFixture[str]) -> None:
     assert on["mass_error"] < 1e-12
     assert main(args) == 0
     off = json.loads(capsys.readouterr().out)
-    assert off["ejection"] == "off"
-    assert off["ejected_mass"] == 0.0
+    # today's JSON, without the three-layer keys
+    assert "ejection" not in off
+    assert "ejected_mass" not in off
     assert main(["front", "--scenario", "rigid", "--ejection", "on", "--quiet"]) == 2
     assert "erodible" in capsys.readouterr().err
 
