@@ -102,24 +102,27 @@ class ThreeLayerSolver(Solver):
         The interface grain moves at the kick speed of :func:`kick_speed`."""
         assert self.interface is not None
         m, rh = self.model, self.model.rheology
-        wet = s.h > 0.0
-        if not np.any(wet):
+        wet = np.nonzero(s.h > 0.0)[0]  # the rates vanish on bare cells: evaluate wet ones
+        if wet.size == 0:
             return
-        u = s.velocity(self.opt.h_dry)
+        u_all = s.velocity(self.opt.h_dry)
+        h, b, u = s.h[wet], s.b[wet], u_all[wet]
         w = np.abs(u)
-        i = m.inertial_number(s.h, w)
+        i = m.inertial_number(h, w)
         i = np.where(np.isfinite(i), i, 0.0)
-        mu_b = m.basal_friction(s.h, w)
-        mu_i = m.interface_stress_ratio(s.h, mu_b, self._bed_slope(s.b))
-        ub = np.sqrt(m.phi * self.g * (np.maximum(s.h, 0.0) + 1.0) / m.n_eff)
-        k = kick_speed(s.h, i)
-        ero, dep = self.interface.rates(s.h, k, mu_i, rh.mu_d(s.h), rh.mu_s_of(s.b), ub)
-        ero = np.where(wet, np.minimum(ero * dt, s.b), 0.0)
-        dep = np.where(wet, np.minimum(dep * dt, s.h), 0.0)
-        h_new = s.h + ero - dep
-        q_new = np.where(dep > 0.0, u * h_new, s.q)
-        s.b = s.b - ero + dep
-        s.h, s.q = h_new, q_new
+        mu_b = m.basal_friction(h, w)
+        mu_i = m.interface_stress_ratio(h, mu_b, self._bed_slope(s.b)[wet])
+        ub = np.sqrt(m.phi * self.g * (h + 1.0) / m.n_eff)
+        ero, dep = self.interface.rates(h, kick_speed(h, i), mu_i, rh.mu_d(h), rh.mu_s_of(b), ub)
+        ero = np.minimum(ero * dt, b)
+        dep = np.minimum(dep * dt, h)
+        h_new = h + ero - dep
+        s.q = s.q.copy()
+        s.q[wet] = np.where(dep > 0.0, u * h_new, s.q[wet])
+        s.b = s.b.copy()
+        s.b[wet] = b - ero + dep
+        s.h = s.h.copy()
+        s.h[wet] = h_new
 
     # ---- gas ------------------------------------------------------------------------
     def surface_slope(self, s: State) -> Array:
