@@ -211,6 +211,54 @@ def params_from_grain(grain: Any, **kwargs: Any) -> FrontRheology:
     return FrontRheology(law=law, mu_inf=min(tr.mu_inf, law.mu_max), mu_s=tr.mu_s, **kwargs)
 
 
+def law_rheology(
+    law: FrictionLaw,
+    *,
+    mu_inf: float | None = None,
+    mu_s: float | None = None,
+    **kwargs: Any,
+) -> FrontRheology:
+    r"""The front rheology of any mu(I) law (Jop, eq. (6), ...; docs/fronts.md, section 11).
+
+    ``mu_inf`` (the cap of the basal friction) defaults to the law's maximum
+    :math:`\mu_{max}` (Jop: mu_2, eq. (6): mu_d + dmu): a continuum law has no liquid
+    end of its own, and at its maximum the cap binds only at the tip (I -> infinity).
+    ``mu_s`` defaults to the law's threshold mu(0) (one threshold, no hysteresis).
+    Extra keyword arguments go to :class:`FrontRheology` (``thickness``, ...).
+    """
+    return FrontRheology(
+        law=law,
+        mu_inf=law.mu_max if mu_inf is None else mu_inf,
+        mu_s=law.mu_min if mu_s is None else mu_s,
+        **kwargs,
+    )
+
+
+def grain_law_rheology(
+    e: float,
+    f: float,
+    *,
+    mu_inf: float | None = None,
+    mu_s: float | None = None,
+    **kwargs: Any,
+) -> FrontRheology:
+    """Eq. (6) fitted to the single grain's steady curve (``granflow incline --law grain``).
+
+    The law is :func:`continuum.laws.from_grain.exponential_law_from_grain` (seconds; the
+    curve is cached); ``mu_inf`` defaults to the grain's liquid end (its report's mu_inf,
+    at most the law's maximum), ``mu_s`` to that of touching line grains, tan 30 deg.
+    """
+    from continuum.laws.from_grain import exponential_law_from_grain
+
+    law, report = exponential_law_from_grain(e, f)
+    return FrontRheology(
+        law=law,
+        mu_inf=min(report.mu_inf, law.mu_max) if mu_inf is None else mu_inf,
+        mu_s=_MU_S_LINE if mu_s is None else mu_s,
+        **kwargs,
+    )
+
+
 def shape_function(h: ArrayLike, pressure: PressureModel = "modified") -> NDArray[np.float64]:
     r"""G(h): depth-averaged velocity of a uniform-I layer over :math:`I\sqrt{\phi g' / N}`.
 

@@ -18,12 +18,24 @@ from typing import Any
 from continuum.fronts.gas import GAS_TABLE, GasClosures, gas_closures
 from continuum.fronts.heap import heap_fill
 from continuum.fronts.interface import GrainExchange
-from continuum.fronts.model import ILLUSTRATIVE, FrontRheology, params_from_grain
+from continuum.fronts.model import (
+    ILLUSTRATIVE,
+    FrontRheology,
+    grain_law_rheology,
+    law_rheology,
+    params_from_grain,
+)
 from continuum.fronts.scenarios import ScenarioResult, erodible_front, rigid_front
 from continuum.fronts.scheme import SchemeOptions
 from continuum.laws.rheology import ExponentialLaw
 from core_grain.params import GrainParams
-from granflow.cli.options import add_thickness_options, thickness_from_args
+from granflow.cli import UsageError
+from granflow.cli.options import (
+    add_law_options,
+    add_thickness_options,
+    law_from_args,
+    thickness_from_args,
+)
 from granflow.cli.output import (
     DIMENSIONLESS,
     FRONT_LENGTH,
@@ -141,18 +153,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cells", type=int, metavar="N", help="number of cells (default 2 per d)")
     p.add_argument("--t-end", type=float, metavar="T", help="end time in sqrt(d/g)")
     p.add_argument("--snapshots", type=int, default=41, help="stored snapshots (default 41)")
-    g = p.add_argument_group("rheology (defaults: the illustrative table for --e, --f)")
     keys = ", ".join(f"({e:g}, {f:g})" for e, f in ILLUSTRATIVE)
-    g.add_argument(
-        "--e",
-        type=float,
-        default=0.0,
-        help=f"restitution; stored (e, f): {keys}; others are computed by "
-        "core_grain.transition_points (seconds)",
+    g = add_law_options(
+        p,
+        n_eff=False,
+        extra_laws=("transitions",),
+        default="transitions",
+        title="rheology (default --law transitions: eq. (6) from the single grain's transitions "
+        "for --e, --f, overridable one by one; or any law of granflow incline)",
+        helps={
+            "e": f"transitions, grain: restitution (transitions: default 0; stored (e, f): "
+            f"{keys}, others computed by core_grain.transition_points, seconds)",
+            "f": "transitions, grain: contact friction (transitions: default 0)",
+            "mu_d": "transitions: override mu_d; exponential: mu_d (default 0.38, illustrative)",
+            "dmu": "transitions: override dmu; exponential: delta mu (default 0.26)",
+            "i_d": "transitions: override I_d; exponential: I_d (default 0.3)",
+            "mu_s": "jop: mu_s of the law (default tan 20.9 deg), also the static friction; "
+            "other laws: static friction of a layer at rest (default: transitions, grain "
+            "tan 30 deg of the touching line grains; exponential the law's mu_d)",
+        },
     )
-    g.add_argument("--f", type=float, default=0.0, help="contact friction")
-    for name in ("mu-d", "dmu", "i-d", "mu-inf", "mu-s"):
-        g.add_argument(f"--{name}", type=float, help=f"override {name.replace('-', '_')}")
+    g.add_argument(
+        "--mu-inf",
+        type=float,
+        help="cap of the basal friction, in (mu(0), mu_max] (default: the grain's mu_inf for "
+        "transitions and grain, the law's maximum mu_2 or mu_d + dmu for jop and exponential)",
+    )
     g.add_argument(
         "--grain-diameter",
         type=float,
@@ -244,27 +270,66 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def rheology_from_args(args: argparse.Namespace) -> FrontRheology:
-    # tabulated (e, f) are instant; others run core_grain.transition_points (seconds)
-    base = params_from_grain(GrainParams(e=args.e, f=args.f))
-    law = base.law
-    assert isinstance(law, ExponentialLaw)
-    mu_d = law.mu_d if args.mu_d is None else args.mu_d
-    dmu = law.dmu if args.dmu is None else args.dmu
-    i_d = law.i_d if args.i_d is None else args.i_d
-    mu_inf = base.mu_inf if args.mu_inf is None else args.mu_inf
-    mu_s = base.mu_s if args.mu_s is None else args.mu_s
-    return FrontRheology(
-        ExponentialLaw(mu_d, dmu, i_d), mu_inf, thickness_from_args(args), mu_s=mu_s
-    )
+    """The front's rheology from ``--law`` and its parameters (docs/fronts.md, section 11).
+
+    ``transitions`` (default): eq. (6) of the single grain's transitions for (--e, --f)
+    (0, 0 if not given), each parameter overridable, mu_inf and mu_s the grain's.
+    ``jop``, ``exponential``, ``grain``: the law of ``granflow incline`` (same options and
+    defaults). The cap mu_inf is the law's maximum (mu_2, mu_d + dmu) for jop and
+    exponential and the grain's liquid end for grain, unless --mu-inf. mu_s is the
+    law's own mu_s for jop (one threshold, no hysteresis), --mu-s or the law's mu_d for
+    exponential, --mu-s or tan 30 deg for grain. Raises UsageError (or ValueError naming
+    the parameter and its range) for impossible combinations.
+    """
+    if args.law == "transitions":
+        stray = [flag for flag, v in (("--mu-2", args.mu_2), ("--i0", args.i0)) if v is not None]
+        if stray:
+            msg = f"{', '.join(stray)} belong(s) to --law jop, not --law transitions"
+            raise UsageError(msg)
+        args.e = 0.0 if args.e is None else args.e
+        args.f = 0.0 if args.f is None else args.f
+        # tabulated (e, f) are instant; others run core_grain.transition_points (seconds)
+        base = params_from_grain(GrainParams(e=args.e, f=args.f))
+        law = base.law
+        assert isinstance(law, ExponentialLaw)
+        mu_d = law.mu_d if args.mu_d is None else args.mu_d
+        dmu = law.dmu if args.dmu is None else args.dmu
+        i_d = law.i_d if args.i_d is None else args.i_d
+        mu_inf = base.mu_inf if args.mu_inf is None else args.mu_inf
+        mu_s = base.mu_s if args.mu_s is None else args.mu_s
+        return FrontRheology(
+            ExponentialLaw(mu_d, dmu, i_d),
+            mu_inf,
+            thickness_from_args(args),
+            mu_s=mu_s,
+            grain_diameter_m=args.grain_diameter,
+        )
+    # --mu-s is the law's for jop, the static friction of the layer for the others
+    static = None if args.law == "jop" else args.mu_s
+    own = argparse.Namespace(**{**vars(args), "mu_s": None}) if static is not None else args
+    law = law_from_args(own)  # checks the law's options too
+    common = {"thickness": thickness_from_args(args), "grain_diameter_m": args.grain_diameter}
+    if args.law == "grain":
+        return grain_law_rheology(args.e, args.f, mu_inf=args.mu_inf, mu_s=static, **common)
+    return law_rheology(law, mu_inf=args.mu_inf, mu_s=static, **common)
 
 
 def ejection_from_args(args: argparse.Namespace) -> tuple[GasClosures | None, GrainExchange | None]:
     """The gas and interface closures of ``--ejection on`` (None, None when off)."""
     if args.ejection == "off":
         return None, None
+    e, f = args.e, args.f
+    if e is None or f is None:  # a law not from a grain: the gas constants must be given
+        if args.mu_g is None or args.i_inf is None:
+            msg = (
+                f"--ejection on with --law {args.law} needs --mu-g and --i-inf (stored only "
+                f"for the grains (e, f) of --law transitions or grain: {sorted(GAS_TABLE)})"
+            )
+            raise UsageError(msg)
+        e, f = math.nan, math.nan
     gas = gas_closures(
-        args.e,
-        args.f,
+        e,
+        f,
         args.alpha,
         ejection_speed=args.ejection_speed,
         mu_g=args.mu_g,
@@ -404,8 +469,20 @@ def front_json(result: ScenarioResult) -> dict[str, Any]:
     return out
 
 
+def law_json(summary: dict[str, Any], args: argparse.Namespace, result: ScenarioResult) -> None:
+    """Add ``law`` (name and parameters, as ``granflow incline`` prints it) for an explicit
+    --law jop|exponential|grain; the default (transitions) JSON stays as it was."""
+    if getattr(args, "law", "transitions") == "transitions":
+        return
+    law = result.model.rheology.law
+    block = {"name": type(law).__name__, **vars(law)}
+    summary["law"] = block if args.law == "grain" else echo(block)  # grain: fitted, every digit
+    summary["units"]["law"] = {k: DIMENSIONLESS for k in block if k != "name"}
+
+
 def _report(args: argparse.Namespace, result: ScenarioResult) -> int:
     summary = front_json(result)
+    law_json(summary, args, result)
     if args.csv:
         summary["csv"] = str(write_csv(result, args.csv))
     if args.plot or args.animate:

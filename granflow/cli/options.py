@@ -66,21 +66,45 @@ def material_from_args(args: argparse.Namespace) -> Material:
     return Material(d=args.d, rho_p=args.rho_p, phi=args.phi, g=args.g)
 
 
-def add_law_options(parser: argparse.ArgumentParser, *, n_eff: bool = True) -> None:
-    """--law and its parameters (and --n-eff, the effective number N)."""
+def add_law_options(
+    parser: argparse.ArgumentParser,
+    *,
+    n_eff: bool = True,
+    extra_laws: tuple[str, ...] = (),
+    default: str = "jop",
+    title: str | None = None,
+    helps: dict[str, str] | None = None,
+) -> argparse._ArgumentGroup:
+    """--law and its parameters (and --n-eff, the effective number N); returns the group.
+
+    ``extra_laws`` adds choices that the caller builds itself (``granflow front``:
+    ``transitions``), ``default`` is the law without --law, ``title`` the group's title
+    and ``helps`` replaces the help of options by their dest name (e.g. ``mu_s``).
+    """
     j, e = JOP_GLASS_BEADS, EXPONENTIAL_ILLUSTRATIVE
+    text = {
+        "mu_s": f"jop: mu_s (default tan 20.9 deg = {j.mu_s:.4f})",
+        "mu_2": f"jop: mu_2 (default tan 32.76 deg = {j.mu_2:.4f})",
+        "i0": f"jop: I_0 (default {j.i0})",
+        "mu_d": f"exponential: mu_d (default {e.mu_d}, illustrative)",
+        "dmu": f"exponential: delta mu (default {e.dmu})",
+        "i_d": f"exponential: I_d (default {e.i_d})",
+        "e": "grain: restitution coefficient e",
+        "f": "grain: contact friction f",
+        **(helps or {}),
+    }
     g = parser.add_argument_group(
-        "friction law mu(I) (default: --law jop with the glass-bead values of Jop et al. 2006)"
+        title
+        or "friction law mu(I) (default: --law jop with the glass-bead values of Jop et al. 2006)"
     )
-    g.add_argument("--law", choices=LAW_CHOICES, default="jop", help="law (default %(default)s)")
-    g.add_argument("--mu-s", type=float, help=f"jop: mu_s (default tan 20.9 deg = {j.mu_s:.4f})")
-    g.add_argument("--mu-2", type=float, help=f"jop: mu_2 (default tan 32.76 deg = {j.mu_2:.4f})")
-    g.add_argument("--i0", type=float, help=f"jop: I_0 (default {j.i0})")
-    g.add_argument("--mu-d", type=float, help=f"exponential: mu_d (default {e.mu_d}, illustrative)")
-    g.add_argument("--dmu", type=float, help=f"exponential: delta mu (default {e.dmu})")
-    g.add_argument("--i-d", type=float, help=f"exponential: I_d (default {e.i_d})")
-    g.add_argument("--e", type=float, help="grain: restitution coefficient e")
-    g.add_argument("--f", type=float, help="grain: contact friction f")
+    g.add_argument(
+        "--law",
+        choices=LAW_CHOICES + tuple(extra_laws),
+        default=default,
+        help="law (default %(default)s)",
+    )
+    for name in ("mu_s", "mu_2", "i0", "mu_d", "dmu", "i_d", "e", "f"):
+        g.add_argument(_flag(name), type=float, help=text[name])
     if n_eff:
         g.add_argument(
             "--n-eff",
@@ -88,6 +112,7 @@ def add_law_options(parser: argparse.ArgumentParser, *, n_eff: bool = True) -> N
             default=1.0,
             help="effective number N >= 1 of the quasi-local I (default 1)",
         )
+    return g
 
 
 def law_from_args(args: argparse.Namespace) -> FrictionLaw:

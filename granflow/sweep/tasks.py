@@ -480,6 +480,16 @@ def shear_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outpu
 # --- continuum.front -----------------------------------------------------------------
 
 _FRONT_LAW = ("mu_d", "dmu", "i_d", "mu_inf", "mu_s")
+_FRONT_LAWS = ("transitions", "jop", "exponential", "grain")
+# parameters that a law does not take (e, f: of the grain; mu_s is every law's)
+_NOT_FOR_LAW = {
+    "transitions": ("mu_2", "i0"),
+    "jop": ("mu_d", "dmu", "i_d", "e", "f"),
+    "exponential": ("mu_2", "i0", "e", "f"),
+    "grain": ("mu_d", "dmu", "i_d", "mu_2", "i0"),
+}
+_GAS = ("ejection_speed", "mu_g", "hop_time", "capture", "i_inf", "interface")
+_GRAIN_EXCHANGE = ("exchange_factor", "erosion_thickness")
 _RIGID_ONLY = ("h_inf",)
 _ERODIBLE_ONLY = (
     "bed",
@@ -512,10 +522,26 @@ def _front_params() -> tuple[Param, ...]:
             " others run core_grain.transition_points (seconds)",
         ),
         Param("f", "float", 0.0, "contact friction of the single grain"),
+        Param(
+            "law",
+            "str",
+            "transitions",
+            "mu(I) law: eq. (6) of the grain's transitions for (e, f) (today's default), or "
+            "those of continuum.incline (jop, exponential) or eq. (6) fitted to the grain "
+            "(grain, seconds); mu_inf defaults to the law's maximum for jop and exponential",
+            _FRONT_LAWS,
+        ),
         *(
-            Param(k, "float", math.nan, f"override the grain's {k} (NaN: the grain's value)")
+            Param(
+                k,
+                "float",
+                math.nan,
+                f"{k}: override (transitions) or the law's parameter (NaN: default)",
+            )
             for k in _FRONT_LAW
         ),
+        Param("mu_2", "float", math.nan, "jop: mu at I -> infinity (NaN: glass beads)"),
+        Param("i0", "float", math.nan, "jop: I_0 (NaN: glass beads)"),
         Param(
             "thickness",
             "str",
@@ -573,15 +599,67 @@ def _front_params() -> tuple[Param, ...]:
         Param("n_snapshots", "int", 41, "stored snapshots (the speed fit uses the last half)"),
         Param("cfl", "float", 0.4, "Courant number, in (0, 0.5]"),
         Param("order", "int", 2, "spatial order of the scheme, 1 or 2"),
+        Param(
+            "ejection",
+            "str",
+            "off",
+            "erodible: gas layer of grains ejected above mu_inf (docs/fronts_three_layer.md)",
+            ("off", "on"),
+        ),
+        Param("ejection_speed", "float", math.nan, "V_g (sqrt(g d)); NaN: sqrt(cos a) / I_inf"),
+        Param("mu_g", "float", math.nan, "gas friction; NaN: stored for the grain (e, f)"),
+        Param("hop_time", "float", math.nan, "flight time per launch speed; NaN: 0.436"),
+        Param("capture", "float", 1.0, "capture probability per hop, in [0.01, 1]"),
+        Param("i_inf", "float", math.nan, "liquid speed at mu_inf (grain units); NaN: stored"),
+        Param(
+            "interface",
+            "str",
+            "grain",
+            "ejection on: the grain exchange closures or today's E",
+            ("grain", "today"),
+        ),
+        Param("exchange_factor", "float", 1.0, "k_x of the grain deposition and erosion rates"),
+        Param("erosion_thickness", "float", 1.0, "h_e (d) of the grain erosion closure"),
     )
 
 
 def _front_rheology(params: Mapping[str, Any]):
-    """FrontRheology of (e, f) with the overrides, as ``granflow front`` builds it."""
-    from continuum.fronts.model import FrontRheology, params_from_grain
-    from continuum.laws.rheology import ExponentialLaw
+    """FrontRheology of ``law`` with its parameters, as ``granflow front`` builds it."""
+    from continuum.fronts.model import (
+        FrontRheology,
+        grain_law_rheology,
+        law_rheology,
+        params_from_grain,
+    )
+    from continuum.laws.rheology import ExponentialLaw, JopLaw
+    from continuum.material import EXPONENTIAL_ILLUSTRATIVE, JOP_GLASS_BEADS
     from core_grain.params import GrainParams
 
+    name = params["law"]
+    stray = [k for k in _NOT_FOR_LAW[name] if k in params.get("_given", ())]
+    if stray:
+        msg = f"parameter(s) {stray} do not apply to law={name!r}"
+        raise ValueError(msg)
+
+    def given(k: str, default: float | None = None) -> float | None:
+        return default if math.isnan(float(params[k])) else float(params[k])
+
+    common = {
+        "thickness": _thickness_law(params, kappa_alone=False),
+        "grain_diameter_m": params["grain_diameter"],
+    }
+    if name == "jop":  # mu_s is the law's (one threshold)
+        j = JOP_GLASS_BEADS
+        law = JopLaw(given("mu_s", j.mu_s), given("mu_2", j.mu_2), given("i0", j.i0))
+        return law_rheology(law, mu_inf=given("mu_inf"), **common)
+    if name == "exponential":
+        x = EXPONENTIAL_ILLUSTRATIVE
+        law = ExponentialLaw(given("mu_d", x.mu_d), given("dmu", x.dmu), given("i_d", x.i_d))
+        return law_rheology(law, mu_inf=given("mu_inf"), mu_s=given("mu_s"), **common)
+    if name == "grain":
+        return grain_law_rheology(
+            params["e"], params["f"], mu_inf=given("mu_inf"), mu_s=given("mu_s"), **common
+        )
     base = params_from_grain(GrainParams(e=params["e"], f=params["f"]))
     law = base.law
     own = {
@@ -595,10 +673,57 @@ def _front_rheology(params: Mapping[str, Any]):
     return FrontRheology(
         ExponentialLaw(v["mu_d"], v["dmu"], v["i_d"]),
         v["mu_inf"],
-        _thickness_law(params, kappa_alone=False),
         mu_s=v["mu_s"],
-        grain_diameter_m=params["grain_diameter"],
+        **common,
     )
+
+
+def _front_three_layer(params: Mapping[str, Any], alpha_deg: float):
+    """Gas and interface closures of ``ejection="on"`` (None, None when off)."""
+    given = params.get("_given", ())
+    if params["ejection"] == "off":
+        stray = [k for k in (*_GAS, *_GRAIN_EXCHANGE) if k in given]
+        if stray:
+            msg = f"parameter(s) {stray} need ejection='on'"
+            raise ValueError(msg)
+        return None, None
+    if params["scenario"] != "erodible":
+        msg = "ejection='on' is implemented for scenario='erodible' only"
+        raise ValueError(msg)
+    from continuum.fronts.gas import gas_closures
+    from continuum.fronts.interface import GrainExchange
+
+    def opt(k: str) -> float | None:
+        return None if math.isnan(float(params[k])) else float(params[k])
+
+    grain = params["law"] in ("transitions", "grain")
+    if not grain and (math.isnan(float(params["mu_g"])) or math.isnan(float(params["i_inf"]))):
+        msg = (
+            f"ejection='on' with law={params['law']!r} needs mu_g and i_inf (the gas constants "
+            "are stored only for the grains (e, f) of law='transitions' or 'grain')"
+        )
+        raise ValueError(msg)
+    gas = gas_closures(
+        params["e"] if grain else math.nan,
+        params["f"] if grain else math.nan,
+        alpha_deg,
+        ejection_speed=opt("ejection_speed"),
+        mu_g=opt("mu_g"),
+        hop_time=opt("hop_time"),
+        capture=float(params["capture"]),
+        i_inf=opt("i_inf"),
+    )
+    if params["interface"] == "today":
+        stray = [k for k in _GRAIN_EXCHANGE if k in given]
+        if stray:
+            msg = f"parameter(s) {stray} need interface='grain'"
+            raise ValueError(msg)
+        return gas, None
+    exchange = GrainExchange(
+        erosion_thickness=float(params["erosion_thickness"]),
+        factor=float(params["exchange_factor"]),
+    )
+    return gas, exchange
 
 
 def _slope_status(value: float, cells_missing: str) -> str:
@@ -617,7 +742,9 @@ def front_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outpu
     ``min_h``, ``steps``, ``retries``, ``t_final``, ``dx``, the rheology used
     (``used_mu_d``, ``used_mu_inf``, ``used_mu_s``, after the overrides) and the angles
     ``atan_mu_d_deg``, ``atan_mu_inf_deg``, ``mu_d_layer`` (mu_d of h_inf or of the bed) and, rigid
-    only, the travelling wave's ``wave_speed`` and ``shape_error`` (``wave_status``).
+    only, the travelling wave's ``wave_speed`` and ``shape_error`` (``wave_status``);
+    ``gas_mass``, ``ejected_mass``, ``landed_mass`` (d^2), ``ejected_flux`` (0 with
+    ejection off) and ``exchange_number`` (front speed / exchange speed).
     A slope that is not measured is NaN and its status says why. A run that stops
     before t_end (or a travelling wave that fails) is "failed".
     """
@@ -630,6 +757,7 @@ def front_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Outpu
         **_front_run(res),
         **_front_rheology_used(rheology, layer),
         **_front_wave(res),
+        **_front_gas(res),
     }
     status = "ok" if res.status == 0 else "failed"
     return {**out, "status": status, "reason": _front_reason(res)}
@@ -669,12 +797,16 @@ def _front_scenario(params: Mapping[str, Any], rheology: Any) -> tuple[Any, floa
         "pressure": params["pressure"],
     }
     if params["scenario"] == "rigid":
+        _front_three_layer(params, float(params["alpha_deg"]))  # ejection: erodible only
         res = rigid_front(
             rheology, h_inf=params["h_inf"], t_end=None if math.isnan(t_end) else t_end, **common
         )
         return res, float(params["h_inf"])
+    gas, interface = _front_three_layer(params, float(params["alpha_deg"]))
     res = erodible_front(
         rheology,
+        ejection=gas,
+        interface=interface,
         bed=params["bed"],
         trigger=params["trigger"],
         h_in=params["h_in"],
@@ -758,6 +890,15 @@ def _front_wave(res: Any) -> Outputs:
     if wave_status == "ok" and not math.isfinite(shape_err):
         wave_status = "ok; shape_error not measured (no front inside the domain)"
     return {"wave_speed": float(res.wave.c), "shape_error": shape_err, "wave_status": wave_status}
+
+
+def _front_gas(res: Any) -> Outputs:
+    """Gas mass, ejected and landed masses (d^2), mean ejected flux (0 with ejection off)
+    and the exchange number front speed / exchange speed (NaN without exchange)."""
+    from continuum.fronts.scenarios import exchange_number
+    from continuum.fronts.three_layer import gas_summary
+
+    return {**gas_summary(res.run), "exchange_number": exchange_number(res)}
 
 
 def _front_reason(res: Any) -> str:
