@@ -44,3 +44,67 @@ def test_help_documents_the_status_words(capsys):
     text = capsys.readouterr().out
     for word in ("completed", "failed", "complete", "partial", "no_speed", "status_code"):
         assert word in text
+
+
+# ---- --law: the laws of granflow incline (docs/fronts.md, section 11) ----------------------
+
+_SHORT = ["front", "--scenario", "rigid", "--length", "40", "--cells", "40", "--t-end", "10"]
+
+
+def _front_json(capsys, *extra):
+    assert main([*_SHORT, "--snapshots", "5", "--json", "--quiet", *extra]) == 0
+    return capsys.readouterr().out
+
+
+def test_default_law_is_the_transitions_of_the_grain(capsys):
+    from continuum.fronts.model import ILLUSTRATIVE
+
+    text = _front_json(capsys)
+    assert _front_json(capsys, "--law", "transitions", "--e", "0", "--f", "0") == text
+    out = json.loads(text)
+    row = ILLUSTRATIVE[(0.0, 0.0)]
+    assert (out["mu_d"], out["mu_inf"]) == (row["mu_d"], row["mu_inf"])
+    assert "law" not in out  # today's keys only
+
+
+def test_jop_law_caps_at_mu_2(capsys):
+    from continuum.material import JOP_GLASS_BEADS as jop
+
+    out = json.loads(_front_json(capsys, "--law", "jop", "--alpha", "28"))
+    assert out["law"]["name"] == "JopLaw"
+    assert out["law"]["i0"] == jop.i0
+    assert out["mu_inf"] == pytest.approx(jop.mu_2, rel=1e-12)
+    assert out["mu_s"] == pytest.approx(jop.mu_s, rel=1e-12) == out["mu_d"]
+    assert out["units"]["law"] == {"mu_s": "1", "mu_2": "1", "i0": "1"}
+    out = json.loads(_front_json(capsys, "--law", "jop", "--alpha", "28", "--mu-inf", "0.6"))
+    assert out["mu_inf"] == 0.6
+
+
+def test_exponential_law_takes_the_static_friction(capsys):
+    out = json.loads(_front_json(capsys, "--law", "exponential", "--alpha", "25", "--mu-s", "0.5"))
+    assert (out["mu_d"], out["mu_s"], out["mu_inf"]) == pytest.approx((0.38, 0.5, 0.64))
+
+
+@pytest.mark.parametrize(
+    ("extra", "word"),
+    [
+        (["--law", "jop", "--mu-d", "0.3"], "--mu-d"),
+        (["--law", "jop", "--e", "0"], "--e"),
+        (["--law", "jop", "--alpha", "28", "--mu-inf", "0.9"], "mu_inf"),
+        (["--law", "transitions", "--mu-2", "0.7"], "--mu-2"),
+        (["--law", "grain"], "--e"),
+        (["--law", "exponential", "--mu-s", "0.1"], "mu_s"),
+        (["--law", "jop", "--alpha", "10"], "alpha_deg"),
+    ],
+)
+def test_impossible_law_combinations_exit_2_in_one_line(capsys, extra, word):
+    assert main([*_SHORT, "--quiet", *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert word in err
+
+
+def test_ejection_with_a_continuum_law_needs_the_gas_constants(capsys):
+    argv = ["front", "--scenario", "erodible", "--law", "jop", "--mu-s", "0.3", "--quiet"]
+    assert main([*argv, "--ejection", "on"]) == 2
+    assert "--mu-g and --i-inf" in capsys.readouterr().err

@@ -288,3 +288,51 @@ def test_front_bad_points_are_recorded_with_the_parameter_named(tmp_path):
     summary, ds = _sweep(tmp_path, "front_steep", "continuum.front", {}, {"alpha_deg": [30.0]})
     assert summary.error == 1
     assert "alpha_deg=30.0 is out of range" in ds.reason.values[0]
+
+
+def test_rigid_front_with_a_jop_law(tmp_path):
+    """law='jop': the cap is mu_2, mu_s the law's, the wave speed the Jop uniform flow's."""
+    alphas = [26.0, 28.0]
+    fixed = {"law": "jop", "cells": 100, "length": 50.0, "t_end": 20.0}
+    summary, ds = _sweep(tmp_path, "jop", "continuum.front", fixed, {"alpha_deg": alphas})
+    assert (summary.points, summary.ok) == (2, 2)
+    np.testing.assert_allclose(ds.used_mu_inf.values, LAW.mu_2, rtol=1e-14)
+    np.testing.assert_allclose(ds.used_mu_s.values, LAW.mu_s, rtol=1e-14)
+    for a in alphas:
+        i = _jop_inverse(math.tan(math.radians(a)))
+        g = (2.0 / 3.0) * (3.0**1.5 - 0.2 * (3.0**2.5 - 1.0))  # G(2), modified pressure
+        u = i * math.sqrt(0.6 * math.cos(math.radians(a))) * g
+        assert float(ds.sel(alpha_deg=a).wave_speed) == pytest.approx(u, rel=1e-10)
+    assert np.all(ds.gas_mass.values == 0.0)
+
+
+def test_front_law_and_three_layer_parameters_are_checked(tmp_path):
+    cases = {
+        "stray_law": ({"law": "jop"}, {"mu_d": [0.3]}, "['mu_d'] do not apply to law='jop'"),
+        "stray_gas": ({}, {"mu_g": [0.3]}, "['mu_g'] need ejection='on'"),
+        "rigid_gas": ({}, {"ejection": ["on"]}, "scenario='erodible' only"),
+        "jop_gas": (
+            {"scenario": "erodible", "law": "jop"},
+            {"ejection": ["on"]},
+            "needs mu_g and i_inf",
+        ),
+    }
+    for name, (fixed, axes, text) in cases.items():
+        summary, ds = _sweep(tmp_path, name, "continuum.front", fixed, axes)
+        assert summary.error == 1, name
+        assert text in ds.reason.values[0], name
+
+
+def test_erodible_front_with_ejection_conserves_mass(tmp_path):
+    """ejection='on': the gas layer carries ejected mass; mass over bed + dense + gas kept."""
+    fixed = {"scenario": "erodible", "cells": 100, "length": 50.0, "t_end": 30.0}
+    summary, ds = _sweep(tmp_path, "gas", "continuum.front", fixed, {"ejection": ["off", "on"]})
+    assert (summary.points, summary.ok) == (2, 2)
+    off, on = ds.sel(ejection="off"), ds.sel(ejection="on")
+    assert float(off.ejected_mass) == 0.0 < float(on.ejected_mass)
+    assert float(on.ejected_mass) >= float(on.landed_mass) >= 0.0
+    assert float(on.ejected_mass) - float(on.landed_mass) == pytest.approx(
+        float(on.gas_mass), rel=1e-9, abs=1e-12
+    )
+    assert np.all(ds.mass_error.values < 1e-12)
+    assert np.all(ds.exchange_number.values > 0.0)
