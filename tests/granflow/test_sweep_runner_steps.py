@@ -424,6 +424,11 @@ def test_front_task_record_keeps_its_keys_in_order():
         "wave_speed",
         "shape_error",
         "wave_status",
+        "gas_mass",
+        "ejected_mass",
+        "landed_mass",
+        "ejected_flux",
+        "exchange_number",
         "status",
         "reason",
     ]
