@@ -139,5 +139,6 @@ def heap_fill(
         setup["mu_g"] = ejection.mu_g
     if interface is not None:
         setup["interface_factor"] = float(interface.factor)
+        setup["erosion_bound"] = "on" if interface.momentum_bound else "off"
     meas = measure_front(run)
     return ScenarioResult("heap", model, run, meas, None, math.nan, setup, run.status, run.message)

@@ -21,6 +21,19 @@ layer's inertial number I is the speed of its kicks in that unit.
   :math:`v_c(\mu) = \sqrt{2[\sqrt{1+\mu^2} - \cos\theta_h - \mu\sin\theta_h]}`
   (e = f = 0, no rotation), which vanishes at mu_s = tan(theta_h).
 
+* **Momentum bound** (``momentum_bound=True``, the default): the eroded grains join the
+  layer at rest and are brought to its speed u by the stress across the interface, which
+  the liquid caps at mu_inf (no liquid state above it). The layer's total resistance,
+  friction plus the momentum given to the entrained grains, is then at most mu_inf:
+
+  .. math:: g' h\,\mu_b + E\,|u| \le g' h\,\mu_\infty
+            \;\Rightarrow\; E \le E_m = g' h\,(\mu_\infty - \mu_b)_+ / |u| ,
+
+  the jump condition of entrainment at a moving interface (Iverson 2012, J. Geophys. Res.
+  117, F03006, eq. 9: E = (tau_applied - tau_resisting) / (rho u)) with the liquid's
+  largest stress ratio as the applied stress. Without it the entrainment drag E u / (g' h)
+  adds to mu_b and the layer resists more than any liquid state can (fronts.md, 8).
+
 Not derived: h_e (default 1 d, "about one grain") and the multiplier k_x (default 1,
 the grain-derived rates; varied to study the exchange number).
 
@@ -51,6 +64,19 @@ def critical_push(mu: ArrayLike, mu_s: ArrayLike) -> Array:
     return np.where(m >= np.tan(th), 0.0, np.sqrt(2.0 * np.maximum(barrier, 0.0)))
 
 
+def erosion_momentum_bound(
+    h: ArrayLike, speed: ArrayLike, mu_b: ArrayLike, mu_inf: float, gravity: float
+) -> Array:
+    r"""E_m = g' h (mu_inf - mu_b)_+ / |u| (d per sqrt(d/g)): the largest erosion rate whose
+    entrained grains the interface stress, capped at mu_inf, can bring to the layer's
+    speed |u| (sqrt(g d)) within its momentum balance (module docstring; Iverson 2012).
+    ``gravity`` is g' = cos(alpha); +inf where |u| = 0 (nothing to accelerate)."""
+    hh = np.maximum(np.asarray(h, dtype=float), 0.0)
+    w = np.abs(np.asarray(speed, dtype=float))
+    room = gravity * hh * np.maximum(float(mu_inf) - np.asarray(mu_b, dtype=float), 0.0)
+    return np.where(w > 0.0, room / np.where(w > 0.0, w, 1.0), np.inf)
+
+
 @dataclass(frozen=True)
 class GrainExchange:
     """Deposition and erosion rates of the module docstring.
@@ -62,10 +88,15 @@ class GrainExchange:
         erode at the full rate.
     factor : float
         k_x, multiplier of both rates, in [0, 1e4] (1: grain-derived).
+
+    momentum_bound : bool
+        Cap E at :func:`erosion_momentum_bound` (module docstring); ``False`` keeps the
+        kinematic kick rate alone.
     """
 
     erosion_thickness: float = 1.0
     factor: float = 1.0
+    momentum_bound: bool = True
 
     def __post_init__(self) -> None:
         for name, lo, hi, text in (

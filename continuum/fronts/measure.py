@@ -19,6 +19,12 @@ nothing is imposed. Definitions (docs/fronts.md, section 6):
 * **Interface slope**: the same fit of the bed b over the contiguous covered
   cells behind the tip where ``0.1 b_0 <= b <= 0.9 b_0``, b_0 the undisturbed
   bed just ahead of the tip; tan = tan(alpha) - db/dx, compared with mu_d.
+* **Window means** (:class:`WindowSlopes`): a front whose slope oscillates (the three-layer
+  model steepens, ejects and relaxes) is measured by the mean of the per-snapshot angles
+  over the speed window, with their standard deviation; its drift is the change of the
+  mean from the first to the second half of the window (the third to the fourth quarter
+  of the run, for the default window), so that the number does not depend on the
+  snapshot at which the run happens to stop.
 """
 
 from __future__ import annotations
@@ -126,6 +132,65 @@ def _geom_deg(alpha_deg: float, tan_value: float) -> float:
 
 
 @dataclass(frozen=True)
+class WindowSlopes:
+    """Means (deg) of the per-snapshot slopes over the speed window (module docstring).
+
+    ``*_mean_deg`` atan of the stress ratio, ``*_geometric_deg`` the angle to the
+    horizontal, ``*_sd_deg`` the standard deviation of the snapshots' angles, ``drift_deg``
+    |mean(second half) - mean(first half)| of the window (front, interface), ``n`` the
+    snapshots with a measured front slope.
+    """
+
+    front_mean_deg: float
+    front_geometric_deg: float
+    front_sd_deg: float
+    interface_mean_deg: float
+    interface_geometric_deg: float
+    interface_sd_deg: float
+    drift_deg: tuple[float, float]
+    n: int
+
+    def to_dict(self) -> dict[str, object]:
+        def f(v: float) -> float | None:
+            return float(v) if math.isfinite(v) else None
+
+        return {
+            "front_slope_mean_deg": f(self.front_mean_deg),
+            "front_slope_mean_geometric_deg": f(self.front_geometric_deg),
+            "front_slope_sd_deg": f(self.front_sd_deg),
+            "interface_slope_mean_deg": f(self.interface_mean_deg),
+            "interface_slope_mean_geometric_deg": f(self.interface_geometric_deg),
+            "interface_slope_sd_deg": f(self.interface_sd_deg),
+            "window_drift_deg": [f(v) for v in self.drift_deg],
+            "window_snapshots": self.n,
+        }
+
+
+def window_slopes(
+    alpha_deg: float, front_tan: Array, interface_tan: Array, sel: NDArray[np.bool_]
+) -> WindowSlopes:
+    """:class:`WindowSlopes` of the snapshots ``sel`` (boolean mask over the series)."""
+    idx = np.nonzero(sel)[0]
+    t = math.tan(math.radians(alpha_deg))
+
+    def stats(series: Array) -> tuple[float, float, float, float]:
+        v = series[idx]
+        v = v[np.isfinite(v)]
+        if v.size == 0:
+            return math.nan, math.nan, math.nan, math.nan
+        deg = np.degrees(np.arctan(v))
+        geom = alpha_deg + np.degrees(np.arctan(v - t))
+        half = v.size // 2
+        drift = abs(float(np.mean(deg[half:]) - np.mean(deg[:half]))) if half else math.nan
+        return float(np.mean(deg)), float(np.mean(geom)), float(np.std(deg)), drift
+
+    fm, fg, fsd, fdr = stats(front_tan)
+    im, ig, isd, idr = stats(interface_tan)
+    n = int(np.count_nonzero(np.isfinite(front_tan[idx])))
+    return WindowSlopes(fm, fg, fsd, im, ig, isd, (fdr, idr), n)
+
+
+@dataclass(frozen=True)
 class FrontMeasurement:
     """Front diagnostics of a run; ``*_deg`` are atan of the thin-layer ratios.
 
@@ -152,11 +217,13 @@ class FrontMeasurement:
     band: tuple[float, float]
     status: int
     message: str
+    window: WindowSlopes | None = None
 
     def to_dict(self) -> dict[str, object]:
         def f(v: float) -> float | None:
             return float(v) if math.isfinite(v) else None
 
+        extra = {} if self.window is None else self.window.to_dict()
         return {
             "front_position": f(float(self.x_front[-1])),
             "front_speed": f(self.front_speed),
@@ -168,6 +235,7 @@ class FrontMeasurement:
             "interface_slope_deg": f(self.interface_slope_deg),
             "interface_slope_geometric_deg": f(self.interface_slope_geometric_deg),
             "slope_drift_deg": [f(v) for v in self.slope_drift_deg],
+            **extra,
             "measure_status": self.status,
             "measure_message": self.message,
         }
@@ -255,4 +323,5 @@ def measure_front(
         band=band,
         status=status,
         message="; ".join(notes) if notes else "all quantities measured",
+        window=window_slopes(run.alpha_deg, fs, ints, sel),
     )

@@ -327,6 +327,7 @@ def erodible_front(
     if interface is not None:
         setup["interface_factor"] = float(interface.factor)
         setup["erosion_thickness"] = float(interface.erosion_thickness)
+        setup["erosion_bound"] = "on" if interface.momentum_bound else "off"
     return ScenarioResult(
         "erodible", model, run, meas, None, math.nan, setup, run.status, run.message
     )

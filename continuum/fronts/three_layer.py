@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from continuum.fronts.gas import GasClosures
-from continuum.fronts.interface import GrainExchange
+from continuum.fronts.interface import GrainExchange, erosion_momentum_bound
 from continuum.fronts.model import FrontModel
 from continuum.fronts.scheme import (
     Boundaries,
@@ -114,6 +114,8 @@ class ThreeLayerSolver(Solver):
         mu_i = m.interface_stress_ratio(h, mu_b, self._bed_slope(s.b)[wet])
         ub = np.sqrt(m.phi * self.g * (h + 1.0) / m.n_eff)
         ero, dep = self.interface.rates(h, kick_speed(h, i), mu_i, rh.mu_d(h), rh.mu_s_of(b), ub)
+        if self.interface.momentum_bound:
+            ero = np.minimum(ero, erosion_momentum_bound(h, w, mu_b, rh.mu_inf, self.g))
         ero = np.minimum(ero * dt, b)
         dep = np.minimum(dep * dt, h)
         h_new = h + ero - dep

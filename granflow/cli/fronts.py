@@ -90,6 +90,14 @@ UNITS: dict[str, str] = {
     "interface_slope_deg": "deg",
     "interface_slope_geometric_deg": "deg",
     "slope_drift_deg": "deg",
+    "front_slope_mean_deg": "deg",
+    "front_slope_mean_geometric_deg": "deg",
+    "front_slope_sd_deg": "deg",
+    "interface_slope_mean_deg": "deg",
+    "interface_slope_mean_geometric_deg": "deg",
+    "interface_slope_sd_deg": "deg",
+    "window_drift_deg": "deg",
+    "window_snapshots": _1,
     "mass_error": _1,
     "min_h": _L,
     "mu_d": _1,
@@ -257,6 +265,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=1.0,
         help="h_e in d: thinner layers erode less, below h_e/2 not at all (1, not derived)",
     )
+    gx.add_argument(
+        "--erosion-bound",
+        choices=("on", "off"),
+        default="on",
+        help="cap erosion by the momentum the interface (at most mu_inf) can give (on)",
+    )
     n = p.add_argument_group("numerics")
     n.add_argument("--cfl", type=float, default=0.4, help="Courant number (0.4)")
     n.add_argument("--order", type=int, choices=(1, 2), default=2, help="spatial order (2)")
@@ -339,7 +353,11 @@ def ejection_from_args(args: argparse.Namespace) -> tuple[GasClosures | None, Gr
     )
     if args.interface == "today":
         return gas, None
-    return gas, GrainExchange(erosion_thickness=args.erosion_thickness, factor=args.exchange_factor)
+    return gas, GrainExchange(
+        erosion_thickness=args.erosion_thickness,
+        factor=args.exchange_factor,
+        momentum_bound=args.erosion_bound == "on",
+    )
 
 
 def write_csv(result: ScenarioResult, path: str | Path) -> Path:

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from continuum.fronts.gas import GasClosures, gas_closures
-from continuum.fronts.interface import GrainExchange, critical_push
+from continuum.fronts.interface import GrainExchange, critical_push, erosion_momentum_bound
+from continuum.fronts.measure import window_slopes
 from continuum.fronts.model import FrontModel, illustrative_rheology
 from continuum.fronts.scenarios import erodible_front
 from continuum.fronts.scheme import Boundaries, Grid, State, solve
@@ -161,7 +162,7 @@ def test_mass_with_inflow_and_outflow() -> None:
         np.zeros(200),
         np.zeros(200),
         np.full(200, 5.0),
-        80.0,
+        150.0,
         gas=GAS,
         interface=GrainExchange(),
         boundaries=bc,
@@ -372,3 +373,64 @@ def test_critical_push_matches_the_single_grain() -> None:
             lo, hi = (lo, mid) if escapes(mu, mid) else (mid, hi)
         vc = float(critical_push(np.array([mu]), math.tan(math.pi / 6))[0])
         assert vc == pytest.approx(hi, abs=1e-3)
+
+
+def test_erosion_momentum_bound() -> None:
+    """E_m |u| + g' h mu_b = g' h mu_inf (Iverson 2012 jump condition at the cap)."""
+    h = np.array([0.0, 1.0, 2.0, 2.0, 3.0])
+    u = np.array([1.0, 2.0, 0.0, 1.5, -1.5])
+    mu_b = np.array([0.3, 0.3, 0.3, 0.6, 0.4])
+    em = erosion_momentum_bound(h, u, mu_b, 0.5, 0.9)
+    assert em[0] == 0.0
+    assert em[1] == pytest.approx(0.9 * 1.0 * 0.2 / 2.0)
+    assert em[2] == math.inf  # nothing to accelerate
+    assert em[3] == 0.0  # at or above the cap: no momentum left for erosion
+    assert em[4] == pytest.approx(0.9 * 3.0 * 0.1 / 1.5)
+
+
+@pytest.mark.parametrize("bound", [True, False])
+def test_erosion_drag_never_exceeds_the_liquid_cap(bound: bool) -> None:
+    """One exchange step: the entrained mass gets its momentum from the layer, and the
+    drag it implies, ero |u| / dt, plus the friction stays below g' h mu_inf with the
+    bound, and exceeds it somewhere without (fast kicks)."""
+    m = FrontModel(RH, ALPHA)
+    n = 40
+    solver = ThreeLayerSolver(m, Grid(20.0, n), GAS, interface=GrainExchange(momentum_bound=bound))
+    h = np.linspace(0.6, 4.0, n)
+    u = np.linspace(3.0, 0.5, n)
+    s = State(h.copy(), h * u, np.full(n, 5.0), 0.0)
+    dt = 1e-3
+    mu_b = m.basal_friction(h, u)
+    solver._grain_exchange(s, dt)
+    ero = s.h - h
+    assert np.all(ero >= 0.0)
+    assert np.allclose(s.h + s.b, h + 5.0, rtol=0, atol=1e-12)  # erosion keeps the surface
+    total = solver.g * h * mu_b + ero / dt * u
+    cap = solver.g * h * RH.mu_inf
+    if bound:
+        assert np.all(total <= cap * (1 + 1e-12))
+    else:
+        assert np.any(total > cap * 1.01)
+
+
+def test_window_slopes_mean_spread_and_drift() -> None:
+    """Window statistics of the per-snapshot slopes: a constant series has no spread and
+    no drift; a linear trend in degrees drifts by half its span; NaN snapshots are left
+    out; the geometric angle is alpha + atan(tan(beta) - tan(alpha))."""
+    n = 20
+    sel = np.zeros(n, dtype=bool)
+    sel[10:] = True
+    const = np.full(n, 0.5)
+    w = window_slopes(ALPHA, const, const, sel)
+    assert w.front_mean_deg == pytest.approx(math.degrees(math.atan(0.5)))
+    assert w.front_sd_deg == pytest.approx(0.0, abs=1e-12)
+    assert w.drift_deg[0] == pytest.approx(0.0, abs=1e-12)
+    assert w.front_geometric_deg == pytest.approx(ALPHA + math.degrees(math.atan(0.2)))
+    deg = np.linspace(20.0, 30.0, n)
+    trend = np.tan(np.radians(deg))
+    trend[12] = math.nan
+    w = window_slopes(ALPHA, trend, const, sel)
+    kept = np.delete(deg[10:], 2)
+    assert w.n == 9
+    assert w.front_mean_deg == pytest.approx(float(np.mean(kept)))
+    assert w.drift_deg[0] == pytest.approx(float(np.mean(kept[4:]) - np.mean(kept[:4])))
