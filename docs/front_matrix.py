@@ -1,0 +1,113 @@
+"""The front-selection matrix of issue 13 (docs/fronts_three_layer.md, section 10).
+
+Every run is `granflow front --scenario erodible --ejection on` with the grain-derived
+rates and the options of its row; the slopes are the window means of
+continuum.fronts.measure (the mean over the second half of the run, with spread and
+drift). Rows: (e, f) = (0, 0) and (0.5, 0.25); four pile angles between atan(mu_d) + 2 deg
+and min(atan mu_inf, atan mu_s) - 2 deg; feed (h_in = 2 and 4 d) and release triggers;
+beds of 5 and 10 d; 800 cells, and 1600 cells for the grid check of the base row of each
+angle. Results are appended to docs/data/front_matrix.csv row by row (an interrupted run
+keeps what it computed; rows already in the file are skipped).
+
+Run: python docs/front_matrix.py [--workers 2]   (about 20 min on 2 cores)
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+OUT = Path(__file__).parent / "data" / "front_matrix.csv"
+ANGLES = {(0.0, 0.0): (13.0, 16.7, 20.0, 24.0), (0.5, 0.25): (11.0, 13.5, 16.0, 18.0)}
+KEYS = (
+    "front_slope_mean_deg",
+    "front_slope_mean_geometric_deg",
+    "front_slope_sd_deg",
+    "interface_slope_mean_deg",
+    "interface_slope_sd_deg",
+    "window_drift_deg",
+    "window_snapshots",
+    "front_speed",
+    "exchange_number",
+    "ejected_mass",
+    "mass_error",
+    "atan_mu_inf_deg",
+    "atan_mu_d_deg",
+    "measure_status",
+    "status",
+)
+
+
+def rows() -> list[dict[str, object]]:
+    out = []
+    for (e, f), angles in ANGLES.items():
+        for a in angles:
+            for trig, h_in in (("feed", 2.0), ("feed", 4.0), ("release", 2.0)):
+                for bed in (5.0, 10.0):
+                    cells = [800, 1600] if (trig, h_in, bed) == ("feed", 2.0, 5.0) else [800]
+                    for c in cells:
+                        out.append(
+                            {"e": e, "f": f, "alpha": a, "trigger": trig, "h_in": h_in}
+                            | {"bed": bed, "cells": c}
+                        )
+    return out
+
+
+def key(r: dict[str, object]) -> tuple[str, ...]:
+    return tuple(str(float(r[k])) if k != "trigger" else str(r[k]) for k in rows()[0])
+
+
+def run_one(r: dict[str, object]) -> dict[str, object]:
+    cmd = [
+        sys.executable, "-m", "granflow", "front", "--scenario", "erodible",
+        "--ejection", "on", "--e", str(r["e"]), "--f", str(r["f"]),
+        "--alpha", str(r["alpha"]), "--trigger", str(r["trigger"]),
+        "--h-in", str(r["h_in"]), "--bed", str(r["bed"]), "--cells", str(r["cells"]),
+        "--snapshots", "81", "--json", "--quiet",
+    ]  # fmt: skip
+    p = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    try:
+        d = json.loads(p.stdout)
+    except json.JSONDecodeError:
+        return r | {"status": f"failed: {p.stderr.strip().splitlines()[-1:]}"}
+    out = dict(r)
+    for k in KEYS:
+        v = d.get(k)
+        if k == "window_drift_deg":
+            out["front_drift_deg"], out["interface_drift_deg"] = v if v else (None, None)
+        else:
+            out[k] = v
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args()
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    done = set()
+    if OUT.exists():
+        with OUT.open() as fh:
+            done = {key(r) for r in csv.DictReader(fh)}
+    todo = [r for r in rows() if key(r) not in done]
+    fields = list(rows()[0]) + [k for k in KEYS if k != "window_drift_deg"]
+    fields += ["front_drift_deg", "interface_drift_deg"]
+    new = not OUT.exists()
+    with OUT.open("a", newline="") as fh, ThreadPoolExecutor(args.workers) as ex:
+        w = csv.DictWriter(fh, fieldnames=fields)
+        if new:
+            w.writeheader()
+        for res in ex.map(run_one, todo):
+            w.writerow(res)
+            fh.flush()
+            print(res, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
