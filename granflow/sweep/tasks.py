@@ -489,7 +489,7 @@ _NOT_FOR_LAW = {
     "grain": ("mu_d", "dmu", "i_d", "mu_2", "i0"),
 }
 _GAS = ("ejection_speed", "mu_g", "hop_time", "capture", "i_inf", "interface")
-_GRAIN_EXCHANGE = ("exchange_factor", "erosion_thickness")
+_GRAIN_EXCHANGE = ("exchange_factor", "erosion_thickness", "erosion_bound")
 _RIGID_ONLY = ("h_inf",)
 _ERODIBLE_ONLY = (
     "bed",
@@ -620,6 +620,13 @@ def _front_params() -> tuple[Param, ...]:
         ),
         Param("exchange_factor", "float", 1.0, "k_x of the grain deposition and erosion rates"),
         Param("erosion_thickness", "float", 1.0, "h_e (d) of the grain erosion closure"),
+        Param(
+            "erosion_bound",
+            "str",
+            "on",
+            "grain erosion capped by the momentum the interface (at most mu_inf) can give",
+            ("on", "off"),
+        ),
     )
 
 
@@ -722,6 +729,7 @@ def _front_three_layer(params: Mapping[str, Any], alpha_deg: float):
     exchange = GrainExchange(
         erosion_thickness=float(params["erosion_thickness"]),
         factor=float(params["exchange_factor"]),
+        momentum_bound=params["erosion_bound"] == "on",
     )
     return gas, exchange
 

@@ -331,8 +331,22 @@ def test_erodible_front_with_ejection_conserves_mass(tmp_path):
     off, on = ds.sel(ejection="off"), ds.sel(ejection="on")
     assert float(off.ejected_mass) == 0.0 < float(on.ejected_mass)
     assert float(on.ejected_mass) >= float(on.landed_mass) >= 0.0
-    assert float(on.ejected_mass) - float(on.landed_mass) == pytest.approx(
-        float(on.gas_mass), rel=1e-9, abs=1e-12
-    )
+    # gas leaves through the outlet, never enters: what is aloft is at most ejected - landed
+    # (the budget with the boundary fluxes is mass_error, below)
+    gas_left = float(on.ejected_mass) - float(on.landed_mass)
+    assert 0.0 < float(on.gas_mass) <= gas_left * (1 + 1e-12)
     assert np.all(ds.mass_error.values < 1e-12)
     assert np.all(ds.exchange_number.values > 0.0)
+
+
+def test_erodible_front_erosion_bound_is_a_sweep_axis(tmp_path):
+    """erosion_bound on/off: the bound limits what the layer entrains (less eroded bed)."""
+    fixed = {"scenario": "erodible", "cells": 100, "length": 50.0, "t_end": 30.0}
+    fixed["ejection"] = "on"
+    summary, ds = _sweep(
+        tmp_path, "bound", "continuum.front", fixed, {"erosion_bound": ["on", "off"]}
+    )
+    assert (summary.points, summary.ok) == (2, 2)
+    on, off = ds.sel(erosion_bound="on"), ds.sel(erosion_bound="off")
+    assert float(on.front_speed) < float(off.front_speed)
+    assert np.all(ds.mass_error.values < 1e-12)
