@@ -467,6 +467,7 @@ def run(args: argparse.Namespace) -> int:
                 t_end=t_end,
                 ejection=gas,
                 interface=interface,
+                exchange=args.exchange,
                 **common,
             )
     return _report(args, result)

@@ -309,6 +309,11 @@ def test_cli_front_ejection(capsys: pytest.CaptureFixture[str]) -> None:
     assert "ejected_mass" not in off
     assert main(["front", "--scenario", "rigid", "--ejection", "on", "--quiet"]) == 2
     assert "erodible" in capsys.readouterr().err
+    # --exchange reaches the model (it was parsed and ignored): the slope closure erodes
+    # by the bed slope alone, so the run differs from the default stress closure
+    assert main([*args, "--exchange", "slope"]) == 0
+    slope = json.loads(capsys.readouterr().out)
+    assert slope["front_position"] != off["front_position"]
 
 
 def test_rigid_front_with_ejection_keeps_the_travelling_wave() -> None:
