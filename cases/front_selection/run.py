@@ -207,6 +207,15 @@ def _last_measured(res: ScenarioResult) -> int:
     return int(found[-1]) if found.size else res.run.times.size - 1
 
 
+def _shown_snapshot(res: ScenarioResult) -> int:
+    """The measured snapshot nearest 3/4 of the last measured time (mid-window, clear of
+    the outlet)."""
+    last = _last_measured(res)
+    t = res.run.times
+    ok = np.nonzero(np.isfinite(res.measurement.front_slope_series[: last + 1]))[0]
+    return int(ok[np.argmin(np.abs(t[ok] - 0.75 * t[last]))]) if ok.size else last
+
+
 def figure(result: FrontSelection, plt: Any) -> Any:
     """(a) window-mean slopes against the pile angle; (b) the front of the snapshot run with
     its gas; (c) that run's front slope against time, with the control's."""
@@ -240,10 +249,11 @@ def figure(result: FrontSelection, plt: Any) -> Any:
         "(a) selected slopes (mean ± sd over the second half of each run)", fontsize=10
     )
     ax_a.grid(alpha=0.3)
-    ax_a.legend(fontsize=8, loc="upper left")
+    # below the axes: the control point sits high on the left, the interface low on the right
+    ax_a.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=2)
 
     res = result.snapshot
-    r, k = res.run, _last_measured(res)
+    r, k = res.run, _shown_snapshot(res)
     g = r.diagnostics["g"][k]
     tip = int(np.nonzero(r.h[k] > 0.02 * float(np.max(r.h[k])))[0][-1])
     x0, x1 = r.x[tip] - 60.0, r.x[tip] + 15.0

@@ -115,7 +115,10 @@ class ThreeLayerSolver(Solver):
         ub = np.sqrt(m.phi * self.g * (h + 1.0) / m.n_eff)
         ero, dep = self.interface.rates(h, kick_speed(h, i), mu_i, rh.mu_d(h), rh.mu_s_of(b), ub)
         if self.interface.momentum_bound:
-            ero = np.minimum(ero, erosion_momentum_bound(h, w, mu_b, rh.mu_inf, self.g))
+            # a bed at or above mu_s fails under its own load (solid state ends): collapse,
+            # as a bare bed's failure, not entrainment paid for by the interface stress
+            bound = erosion_momentum_bound(h, w, mu_b, rh.mu_inf, self.g)
+            ero = np.where(mu_i < rh.mu_s_of(b), np.minimum(ero, bound), ero)
         ero = np.minimum(ero * dt, b)
         dep = np.minimum(dep * dt, h)
         h_new = h + ero - dep
