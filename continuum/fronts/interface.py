@@ -33,6 +33,9 @@ layer's inertial number I is the speed of its kicks in that unit.
   117, F03006, eq. 9: E = (tau_applied - tau_resisting) / (rho u)) with the liquid's
   largest stress ratio as the applied stress. Without it the entrainment drag E u / (g' h)
   adds to mu_b and the layer resists more than any liquid state can (fronts.md, 8).
+  Where the interface stress ratio reaches mu_s(b) the bed fails under its own load (the
+  solid's end), which is collapse, not entrainment: the bound does not apply there (the
+  solver, :meth:`ThreeLayerSolver._grain_exchange`).
 
 Not derived: h_e (default 1 d, "about one grain") and the multiplier k_x (default 1,
 the grain-derived rates; varied to study the exchange number).

@@ -439,3 +439,26 @@ def test_window_slopes_mean_spread_and_drift() -> None:
     assert w.n == 9
     assert w.front_mean_deg == pytest.approx(float(np.mean(kept)))
     assert w.drift_deg[0] == pytest.approx(float(np.mean(kept[4:]) - np.mean(kept[:4])))
+
+
+def test_a_covered_bed_above_mu_s_collapses_past_the_momentum_bound() -> None:
+    """Where the interface stress ratio reaches mu_s(b) the bed fails under its own load:
+    its erosion is the kick rate, not capped by the interface's momentum (else a step in
+    the bed under a flow stays frozen)."""
+    m = FrontModel(RH, ALPHA)
+    n = 20
+    solver = ThreeLayerSolver(m, Grid(10.0, n), GAS, interface=GrainExchange())
+    h = np.full(n, 2.0)
+    u = np.full(n, 2.0)
+    b = np.where(np.arange(n) <= 9, 5.0, 2.0)  # a 3 d step down between cells 9 and 10
+    s = State(h.copy(), h * u, b.copy(), 0.0)
+    dt = 1e-3
+    mu_b = m.basal_friction(h, u)
+    bound = erosion_momentum_bound(h, u, mu_b, RH.mu_inf, solver.g)
+    solver._grain_exchange(s, dt)
+    ero = s.h - h
+    mu_i = m.interface_stress_ratio(h, mu_b, solver._bed_slope(b))
+    assert mu_i[9] >= RH.mu_s_of(b)[9]  # the step's lip is beyond the solid's end
+    assert ero[9] > bound[9] * dt * 1.5
+    flat = np.arange(n) != 9
+    assert np.all(ero[flat] <= bound[flat] * dt * (1 + 1e-12))
