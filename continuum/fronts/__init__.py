@@ -6,7 +6,12 @@ compared with the :func:`travelling_wave` of the same model) and :func:`erodible
 (a front on an erodible pile) -> :class:`ScenarioResult`. The rheology of a front is a
 :class:`FrontRheology`, built from the grain by :func:`params_from_grain`, and the
 model it drives is a :class:`FrontModel`; the scheme's
-options are :class:`SchemeOptions`; :func:`measure_front` measures a run.
+options are :class:`SchemeOptions`; :func:`measure_front` measures a run (its window
+means: :class:`WindowSlopes`); :func:`steady_front` is the closed-form steady front of any
+law. The three-layer model (docs/fronts_three_layer.md) takes the gas closures
+:class:`GasClosures` (derived defaults: :func:`gas_closures`) and the grain interface
+:class:`GrainExchange` as ``ejection=`` and ``interface=`` of :func:`erodible_front` and
+:func:`heap_fill` (a heap filled from a point feed).
 """
 
 from __future__ import annotations
@@ -25,6 +30,13 @@ _WHERE = {
     "FrontMeasurement": ".measure",
     "travelling_wave": ".wave",
     "TravellingWave": ".wave",
+    "steady_front": ".wave",
+    "SteadyFront": ".wave",
+    "heap_fill": ".heap",
+    "GasClosures": ".gas",
+    "gas_closures": ".gas",
+    "GrainExchange": ".interface",
+    "WindowSlopes": ".measure",
 }
 
 __all__ = sorted(_WHERE)
