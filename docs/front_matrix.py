@@ -9,7 +9,8 @@ beds of 5 and 10 d; 800 cells, and 1600 cells for the grid check of the base row
 angle. Results are appended to docs/data/front_matrix.csv row by row (an interrupted run
 keeps what it computed; rows already in the file are skipped).
 
-Run: python docs/front_matrix.py [--workers 2]   (about 20 min on 2 cores)
+Run: python docs/front_matrix.py [--workers 2]   (about 20 min on 2 quiet cores)
+     python docs/front_matrix.py --table          (the Markdown table of section 10)
 """
 
 from __future__ import annotations
@@ -85,10 +86,43 @@ def run_one(r: dict[str, object]) -> dict[str, object]:
     return out
 
 
+def _num(v: str, fmt: str = ".2f") -> str:
+    return format(float(v), fmt) if v not in ("", "None") else "-"
+
+
+def table() -> str:
+    """Markdown table of the CSV: one row per run, with the distance of the front's window
+    mean from atan(mu_inf), and the grid change for the rows with a 1600-cell twin."""
+    with OUT.open() as fh:
+        runs = list(csv.DictReader(fh))
+    head = (
+        "| (e, f) | alpha | trigger | h_in | bed | cells | front (deg) | - atan mu_inf | sd "
+        "| drift | geometric | interface (deg) | drift | u_f | Ex |\n"
+        "|---|--:|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|"
+    )
+    lines = [head]
+    for r in runs:
+        f = r["front_slope_mean_deg"]
+        miss = _num(str(float(f) - float(r["atan_mu_inf_deg"])), "+.2f") if f else "-"
+        lines.append(
+            f"| ({float(r['e']):g}, {float(r['f']):g}) | {float(r['alpha']):g} | {r['trigger']} "
+            f"| {float(r['h_in']):g} | {float(r['bed']):g} | {r['cells']} | {_num(f)} | {miss} "
+            f"| {_num(r['front_slope_sd_deg'])} | {_num(r['front_drift_deg'])} "
+            f"| {_num(r['front_slope_mean_geometric_deg'])} "
+            f"| {_num(r['interface_slope_mean_deg'])} | {_num(r['interface_drift_deg'])} "
+            f"| {_num(r['front_speed'])} | {_num(r['exchange_number'])} |"
+        )
+    return "\n".join(lines)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--table", action="store_true", help="print the Markdown table and stop")
     args = ap.parse_args()
+    if args.table:
+        print(table())
+        return 0
     OUT.parent.mkdir(parents=True, exist_ok=True)
     done = set()
     if OUT.exists():

@@ -98,3 +98,25 @@ def test_front_erodible_check_asserts_the_model_not_the_seed():
     assert rec["front_minus_atan_mu_inf_deg"] > 5.0
     assert math.isfinite(rec["interface_minus_atan_mu_d_deg"])
     assert np.isfinite(rec["atan_mu_d_deg"])
+
+
+def test_front_selection_check_rejects_an_unselected_front_and_a_selecting_control():
+    mod, res = _fast("front_selection")
+    mod.check(res)
+    run = res.runs[0]
+    a_inf, _ = mod.seed_slopes(run)
+    w = run.measurement.window
+    # a front 2 deg above atan(mu_inf) is not selected
+    steep = replace(
+        run, measurement=replace(run.measurement, window=replace(w, front_mean_deg=a_inf + 2.0))
+    )
+    with pytest.raises(AssertionError, match="vs atan mu_inf"):
+        mod.check(replace(res, runs=[steep, *res.runs[1:]]))
+    # a control (ejection off) that selects atan(mu_inf) would leave nothing to explain
+    c = res.control
+    cw = replace(c.measurement.window, front_mean_deg=a_inf + 1.0)
+    with pytest.raises(AssertionError, match="control"):
+        mod.check(replace(res, control=replace(c, measurement=replace(c.measurement, window=cw))))
+    rec = mod.report(res)["results"]
+    assert rec["control_front_slope_mean_deg"] > a_inf + 3.0
+    assert len(rec["front_slope_mean_deg"]) == len(res.params["angles_deg"])
