@@ -5,6 +5,8 @@
   steps, cost per cell-step and its ratio to a baseline measured in the same run, the
   bare hyperbolic operator (HLL + hydrostatic reconstruction, no sources) on the same
   grid, i.e. the number of hyperbolic evaluations a full step costs; mass error.
+* The same run with the three-layer model (``--ejection on``, grain interface; issue 13,
+  target: under 20 s CPU), with its ratio to the bare operator and to the two-layer run.
 * Cost growth with the number of cells: the same scenario on 500, 1,000 and 2,000
   cells to a shorter t = 100 sqrt(d/g); CPU time, steps and the fitted exponents in
   the number of cells (the time step follows the CFL condition, so steps grow with
@@ -21,6 +23,8 @@ import time
 import numpy as np
 from _report import sec, standalone, table
 
+from continuum.fronts.gas import gas_closures
+from continuum.fronts.interface import GrainExchange
 from continuum.fronts.model import FrontModel, illustrative_rheology
 from continuum.fronts.scenarios import erodible_front
 from continuum.fronts.scheme import Grid, Solver
@@ -52,10 +56,21 @@ def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def _front(rh, alpha: float, cells: int, t_end: float, n_snapshots: int) -> dict:
+def _front(
+    rh, alpha: float, cells: int, t_end: float, n_snapshots: int, three_layer: bool = False
+) -> dict:
+    extra = {}
+    if three_layer:
+        extra = {"ejection": gas_closures(0.0, 0.0, alpha), "interface": GrainExchange()}
     w0, c0 = time.perf_counter(), time.process_time()
     res = erodible_front(
-        rh, alpha_deg=alpha, cells=cells, length=LENGTH, t_end=t_end, n_snapshots=n_snapshots
+        rh,
+        alpha_deg=alpha,
+        cells=cells,
+        length=LENGTH,
+        t_end=t_end,
+        n_snapshots=n_snapshots,
+        **extra,
     )
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     run, m = res.run, res.measurement
@@ -92,6 +107,7 @@ def measure(quick: bool = False) -> dict:
         model, cells, 40 if quick else 400, 3 if quick else 5
     )
     out["main"] = _front(rh, alpha, cells, t_end, 51)
+    out["three_layer"] = _front(rh, alpha, cells, t_end, 51, three_layer=True)
     growth = []
     for n in growth_cells:
         f = _front(rh, alpha, n, t_growth, 11)
@@ -137,6 +153,17 @@ def render(r: dict) -> str:
         ],
         ["mass error (max over steps, relative)", f"{m['mass_error']:.1e}", "", ""],
     ]
+    t3 = r.get("three_layer")  # results stored before issue 13 have none
+    if t3 is not None:
+        rows.append(
+            [
+                "the same with the three-layer model (--ejection on, grain interface)",
+                f"**{sec(t3['cpu_s'])} CPU**, {sec(t3['wall_s'])} wall; {t3['steps']:,} steps",
+                "< 20 s on one core (issue 13)",
+                f"{_per(t3) / base:.1f} evaluations per step; {t3['cpu_s'] / m['cpu_s']:.2f} "
+                f"x the two-layer run",
+            ]
+        )
     parts = [
         "Single runs. CPU is the process time, the one-core cost on a shared machine.\n",
         table(["what", "measured", "target (issue 5)", "baseline in the same run"], rows),
