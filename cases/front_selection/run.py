@@ -8,7 +8,7 @@ below mu_d, erosion only when kicked hard enough, and never faster than the inte
 stress, capped at mu_inf, can accelerate the entrained grains). The front's free surface is
 measured against atan(mu_inf) and the interface against atan(mu_d), at each pile angle; a
 control run with ejection off (today's two-layer model) shows what the mechanism changes.
-About 2-3 min at full resolution, 15 s with --fast.
+About 90 s of CPU at full resolution, 6 s with --fast (measured 2026-12-17).
 
 Run: granflow case run front_selection [--fast] [--set angles_deg=[14,18]]
 """
