@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from continuum.fronts.model import _finite as _check
+
 Array = NDArray[np.float64]
 
 #: Single-grain gas constants for (e, f): mu_g (slope-1 fit of <v'> = mu - mu_g, case
@@ -39,14 +41,6 @@ GAS_TABLE: dict[tuple[float, float], dict[str, float]] = {
     (0.0, 0.0): {"mu_g": 0.2946, "tau_h": 0.436, "i_inf": 0.9991},
     (0.5, 0.25): {"mu_g": 0.3508, "tau_h": 0.436, "i_inf": 0.668},
 }
-
-
-def _check(name: str, value: float, lo: float, hi: float, text: str) -> float:
-    x = float(value)
-    if not (math.isfinite(x) and lo <= x <= hi):
-        msg = f"{name}={value!r} is out of range: {name} must lie in {text}"
-        raise ValueError(msg)
-    return x
 
 
 @dataclass(frozen=True)
