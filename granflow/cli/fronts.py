@@ -328,9 +328,31 @@ def rheology_from_args(args: argparse.Namespace) -> FrontRheology:
     return law_rheology(law, mu_inf=args.mu_inf, mu_s=static, **common)
 
 
+_THREE_LAYER_DEFAULTS = {
+    "ejection_speed": None,
+    "mu_g": None,
+    "hop_time": None,
+    "capture": 1.0,
+    "i_inf": None,
+    "interface": "grain",
+    "exchange_factor": 1.0,
+    "erosion_thickness": 1.0,
+    "erosion_bound": "on",
+}
+
+
 def ejection_from_args(args: argparse.Namespace) -> tuple[GasClosures | None, GrainExchange | None]:
     """The gas and interface closures of ``--ejection on`` (None, None when off)."""
     if args.ejection == "off":
+        # the three-layer options mean nothing to the two-layer model: refuse, don't ignore
+        stray = [
+            f"--{k.replace('_', '-')}"
+            for k, default in _THREE_LAYER_DEFAULTS.items()
+            if getattr(args, k) != default
+        ]
+        if stray:
+            msg = f"{', '.join(stray)} need(s) --ejection on (the two-layer model has no gas)"
+            raise UsageError(msg)
         return None, None
     e, f = args.e, args.f
     if e is None or f is None:  # a law not from a grain: the gas constants must be given
@@ -421,6 +443,7 @@ def run(args: argparse.Namespace) -> int:
             if args.ejection == "on":
                 msg = "ejection=on is implemented for --scenario erodible only"
                 raise ValueError(msg)
+            ejection_from_args(args)  # refuses three-layer options without ejection
             length = 200.0 if args.length is None else args.length
             cells = int(2 * length) if args.cells is None else args.cells
             result = rigid_front(

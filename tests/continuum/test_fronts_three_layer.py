@@ -462,3 +462,18 @@ def test_a_covered_bed_above_mu_s_collapses_past_the_momentum_bound() -> None:
     assert ero[9] > bound[9] * dt * 1.5
     flat = np.arange(n) != 9
     assert np.all(ero[flat] <= bound[flat] * dt * (1 + 1e-12))
+
+
+@pytest.mark.parametrize("scenario", ["erodible", "rigid"])
+def test_cli_front_refuses_three_layer_options_without_ejection(
+    scenario: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from granflow.cli import main
+
+    args = ["front", "--scenario", scenario, "--cells", "20", "--t-end", "1", "--quiet"]
+    assert main([*args, "--erosion-bound", "off", "--capture", "0.5"]) == 2
+    err = capsys.readouterr().err
+    assert "--erosion-bound" in err
+    assert "--capture" in err
+    assert "--ejection on" in err
+    assert len(err.strip().splitlines()) == 1
