@@ -27,6 +27,7 @@ from scipy.integrate import OdeSolution, solve_ivp
 from core_grain.contact_phase import ROLL, PhaseEnd, rhs_roll, rhs_slide
 from core_grain.params import GrainParams
 from core_grain.rolling_exact import exact_phase
+from core_grain.sliding_exact import slide_phase
 
 _EDGE = 1e-13  # rad; nudge off a hollow at the start of a phase (energy change ~1e-13)
 
@@ -69,8 +70,11 @@ def integrate_phase(
         Use the closed form of :mod:`core_grain.rolling_exact` for the phases that
         conserve energy (rolling, and sliding with f = 0). False: always DOP853.
     """
-    if exact and (mode == ROLL or p.f == 0.0):
-        end = exact_phase(p, mode, t0, theta, w, omega, t_end, rtol)
+    if exact:
+        if mode == ROLL or p.f == 0.0:
+            end = exact_phase(p, mode, t0, theta, w, omega, t_end, rtol)
+        else:
+            end = slide_phase(p, sigma, t0, theta, w, omega, t_end)
         if end is not None:
             return end
     mu, f, j, th_h = p.mu, p.f, p.j, p.theta_h
