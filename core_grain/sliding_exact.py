@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 
 import numpy as np
 from scipy.optimize import brentq
@@ -54,12 +55,23 @@ from scipy.optimize import brentq
 from core_grain.contact_phase import PhaseEnd
 from core_grain.params import GrainParams
 
+# The compiled panel loop (numba), unless unavailable or GRANFLOW_PURE_PYTHON=1.
+if os.environ.get("GRANFLOW_PURE_PYTHON", "") == "1":
+    _KERNEL = None
+else:
+    try:
+        from core_grain import sliding_kernel as _KERNEL
+    except ImportError:  # pragma: no cover - numba is a dependency
+        _KERNEL = None
+
 _SEPARATRIX = 1e-10  # |W| at a critical point of W below which DOP853 takes over
 _N_SCAN = 24  # sub-intervals of a leg scanned for a sign change of the slip
 _MAX_LEGS = 4  # more turning points than this: DOP853 takes over
 _NCH = 48  # Chebyshev nodes per panel (most legs then need one panel)
 _TAIL = 1e-14  # a panel is converged when its last 3 coefficients are below this
 _MAX_DEPTH = 40  # halvings of a panel before the quadrature gives up (DOP853 takes over)
+_MAX_PANELS = 256  # panels of a leg before the quadrature gives up (DOP853 takes over)
+_MAPS = {"lin": 0, "sqrt": 1, "sinh": 2, "turn_b": 3, "both": 4}  # codes of sliding_kernel
 
 # Chebyshev machinery on [-1, 1]: first-kind nodes (ascending), values -> coefficients
 # (DCT-II), values -> coefficients of the antiderivative that vanishes at -1.
@@ -73,6 +85,7 @@ _CUM = (
 )  # (_NCH + 1, _NCH)
 _KS = np.arange(_NCH + 1)
 _T_NODES = np.cos(np.outer(_KS, np.arccos(_XI)))  # T_k at the nodes: (_NCH + 1, _NCH)
+_DCT_T, _CUM_T = np.ascontiguousarray(_DCT.T), np.ascontiguousarray(_CUM.T)
 
 
 class _ExpTrig:
@@ -98,6 +111,15 @@ class _ExpTrig:
             self.gr
             + self.big_p * math.expm1(self.k * d)
             + 2.0 * s2 * (self.alpha * c2 - self.beta * sm)
+        )
+
+    def at(self, d: float) -> float:
+        """g(theta_r + d) for a float d (the scalar :meth:`offset`)."""
+        av = self.thr + 0.5 * d
+        return (
+            self.gr
+            + self.big_p * math.expm1(self.k * d)
+            + 2.0 * math.sin(0.5 * d) * (self.alpha * math.cos(av) - self.beta * math.sin(av))
         )
 
     def vec(self, th: np.ndarray) -> np.ndarray:
@@ -224,7 +246,7 @@ class _Leg:
         self.w2, self.th_a, self.th_b = w2, th_a, th_b
         self.d = th_b - th_a
         self.sgn = 1.0 if self.d > 0.0 else -1.0
-        self.ua = self.du = 0.0
+        self.ua = self.du = self.c = self.va = self.dv = 0.0
         if turn_b:
             self.map = "both" if turn_a else "turn_b"
         elif turn_a:
@@ -243,9 +265,8 @@ class _Leg:
                     self.map, self.c = "sinh", c
                     self.va = math.asinh((th_a - th_m) / c)
                     self.dv = math.asinh((th_b - th_m) / c) - self.va
-        self.panels: list[tuple[float, float, np.ndarray, np.ndarray]] = []
-        self.ok = self.d != 0.0 and self._build()
-        self.x0s = np.array([pn[0] for pn in self.panels])
+        self.anchor = self.th_b if self.map in ("turn_b", "both") else self.th_a
+        self.ok = self.d != 0.0 and (self._build_compiled() if _KERNEL else self._build())
 
     def _distance(self, th: float) -> float:
         """Distance from theta to the leg's interval (0 inside)."""
@@ -268,8 +289,7 @@ class _Leg:
         return -self.d * np.cos(0.5 * np.pi * x) ** 2
 
     def theta(self, x):
-        anchor = self.th_b if self.map in ("turn_b", "both") else self.th_a
-        return anchor + self.offset(x)
+        return self.anchor + self.offset(x)
 
     def dtheta(self, x):
         if self.map == "lin":
@@ -308,33 +328,65 @@ class _Leg:
             else:
                 xm = 0.5 * (x0 + x1)
                 todo += [(xm, x1, depth + 1), (x0, xm, depth + 1)]
+        if len(done) > _MAX_PANELS:
+            return False
         done.sort(key=lambda pn: pn[0])
         offset = np.zeros(3)
-        nodes, at_nodes = [np.zeros(1)], [np.zeros((3, 1))]
-        for x0, x1, g, xs in done:
-            self.panels.append((x0, x1, g, offset.copy()))
+        offs, nodes, at_nodes = [], [np.zeros(1)], [np.zeros((3, 1))]
+        for _x0, _x1, g, xs in done:
+            offs.append(offset.copy())
             nodes.append(xs)
             at_nodes.append(offset[:, None] + g @ _T_NODES)
             offset += g.sum(axis=1)  # T_k(1) = 1
-        self.total = offset
-        self.scan_x = np.concatenate([*nodes, [1.0]])
-        self.scan_ints = np.hstack([*at_nodes, offset[:, None]])
+        self.n_panels = len(done)
+        self.edges = np.array([[x0, x1] for x0, x1, _g, _xs in done])
+        self.gs = np.array([g for _x0, _x1, g, _xs in done])
+        self.offs = np.array(offs)
+        self._finish(offset, np.concatenate(nodes[1:]), np.hstack(at_nodes[1:]))
         return True
 
-    def cum(self, x: float) -> np.ndarray:
+    def _build_compiled(self) -> bool:
+        """:meth:`_build`, compiled (:func:`core_grain.sliding_kernel.build_panels`)."""
+        w2 = self.w2
+        mp = np.array([self.d, self.sgn, self.ua, self.du, self.c, self.va, self.dv])
+        wp = np.array([w2.k, w2.alpha, w2.beta, w2.thr, w2.gr, w2.big_p])
+        ok, n, edges, gs, offs, xs, at = _KERNEL.build_panels(
+            _MAPS[self.map], mp, wp, self.anchor, _XI, _DCT_T, _CUM_T, _T_NODES,
+            _TAIL, _MAX_DEPTH, _MAX_PANELS,
+        )  # fmt: skip
+        if not ok:
+            return False
+        self.n_panels, self.edges, self.gs, self.offs = n, edges[:n], gs[:n], offs[:n]
+        total = offs[n - 1] + gs[n - 1].sum(axis=1)
+        self._finish(total, xs[:n].ravel(), at[:n].transpose(1, 0, 2).reshape(3, -1))
+        return True
+
+    def _finish(self, total: np.ndarray, nodes: np.ndarray, at_nodes: np.ndarray) -> None:
+        """The leg's totals, and the scan points (0, the nodes, 1) with the integrals."""
+        self.total = total
+        self.x0s = self.edges[:, 0].copy()
+        self.scan_x = np.concatenate([[0.0], nodes, [1.0]])
+        self.scan_ints = np.hstack([np.zeros((3, 1)), at_nodes, total[:, None]])
+
+    def cum(self, x: float) -> tuple[float, float, float]:
         """Integrals of (1, sin theta, cos theta) dt from th_a to theta(x)."""
+        if _KERNEL:
+            return _KERNEL.cum(float(x), self.edges, self.gs, self.offs, self.n_panels)
         k = max(0, int(np.searchsorted(self.x0s, x, side="right")) - 1)
-        x0, x1, g, off = self.panels[k]
+        (x0, x1), g, off = self.edges[k], self.gs[k], self.offs[k]
         xi = min(1.0, max(-1.0, (2.0 * x - x0 - x1) / (x1 - x0)))
-        return off + g @ np.cos(_KS * math.acos(xi))
+        return tuple(off + g @ np.cos(_KS * math.acos(xi)))
 
     def cum_vec(self, x: np.ndarray) -> np.ndarray:
         """:meth:`cum` at many x: rows (t, int sin dt, int cos dt)."""
+        x = np.ascontiguousarray(x, dtype=float)
+        if _KERNEL:
+            return _KERNEL.cum_vec(x, self.edges, self.gs, self.offs, self.n_panels)
         out = np.empty((3, x.size))
-        which = np.clip(np.searchsorted(self.x0s, x, side="right") - 1, 0, len(self.panels) - 1)
+        which = np.clip(np.searchsorted(self.x0s, x, side="right") - 1, 0, self.n_panels - 1)
         for k in np.unique(which):
             m = which == k
-            x0, x1, g, off = self.panels[k]
+            (x0, x1), g, off = self.edges[k], self.gs[k], self.offs[k]
             xi = np.clip((2.0 * x[m] - x0 - x1) / (x1 - x0), -1.0, 1.0)
             out[:, m] = off[:, None] + g @ np.cos(np.outer(_KS, np.arccos(xi)))
         return out
@@ -480,8 +532,10 @@ class SlideDense:
         self.acc = np.zeros(3)  # (t, int sin dt, int cos dt) up to the current leg
 
     # the state on a leg, from the integrals accumulated before it
-    def _w(self, leg: _Leg, s: float, th):
-        return s * np.sqrt(np.maximum(leg.w2.vec(np.asarray(th, dtype=float)), 0.0))
+    @staticmethod
+    def _w(leg: _Leg, s: float, x):
+        """w = s sqrt(W) at x, W at the exact offset from its anchor."""
+        return s * np.sqrt(np.maximum(leg.w2.offset(leg.offset(x)), 0.0))
 
     def _omega(self, ints, w):
         """Omega = Omega_0 + [int (sin + mu cos) dt - (w - w_0)] / (2 j)."""
@@ -489,15 +543,16 @@ class SlideDense:
 
     def slip(self, leg: _Leg, s: float, x: float) -> float:
         """sigma (w - Omega/2) at x on a leg not yet added."""
-        ints = self.acc + leg.cum(x)
-        th = float(leg.theta(x))
-        w = s * math.sqrt(max(leg.w2(th), 0.0))
-        return self.sigma * (w - 0.5 * self._omega(ints, w))
+        _t, int_sin, int_cos = leg.cum(x)
+        w = s * math.sqrt(max(leg.w2.at(float(leg.offset(x))), 0.0))
+        i_r = self.acc[1] + int_sin + self.mu * (self.acc[2] + int_cos)
+        om = self.om0 + (i_r - (w - self.w0)) / (2.0 * self.j)
+        return self.sigma * (w - 0.5 * om)
 
     def slip_at(self, leg: _Leg, s: float, xs: np.ndarray, ints: np.ndarray) -> np.ndarray:
         """sigma (w - Omega/2) at the points xs of a leg, given the leg's integrals there."""
         ints = self.acc[:, None] + ints
-        w = self._w(leg, s, leg.theta(xs))
+        w = self._w(leg, s, xs)
         return self.sigma * (w - 0.5 * self._omega(ints, w))
 
     def add(self, leg: _Leg, s: float, x_end: float, t: float, t_exact: float | None) -> float:
@@ -513,7 +568,7 @@ class SlideDense:
         """The PhaseEnd at the end of the last leg (a hollow exactly at s theta_h)."""
         _ta, tb, leg, x_end, s, _ = self.legs[-1]
         th = s * th_h if reason.startswith("hollow") else float(leg.theta(x_end))
-        w = float(self._w(leg, s, th))
+        w = float(self._w(leg, s, x_end))
         om = float(self._omega(self.acc, w))
         return PhaseEnd(tb, th, w, om, float(self.acc[2]), reason, self, self.t0)
 
@@ -561,6 +616,6 @@ class SlideDense:
             x = self._x_at(k, np.clip(t[m] - ta, 0.0, tb - ta))
             th = leg.theta(x)
             ints = acc[:, None] + leg.cum_vec(x)
-            w = self._w(leg, s, th)
+            w = self._w(leg, s, x)
             out[:, m] = np.vstack([th, w, self._omega(ints, w), ints[2]])
         return out

@@ -14,6 +14,7 @@ import pytest
 from scipy.integrate import quad, simpson
 
 from core_grain import sliding_exact as sx
+from core_grain import sliding_kernel
 from core_grain.contact_phase import SLIDE
 from core_grain.integrator import simulate
 from core_grain.orbits import push_state
@@ -268,3 +269,44 @@ def test_whole_runs_agree_with_dop853_phases(kw):
     assert [e.kind for e in a.events] == [e.kind for e in b.events]
     np.testing.assert_allclose([e.t for e in a.events], [e.t for e in b.events], atol=1e-8)
     assert a.final == pytest.approx(b.final, abs=1e-8)
+
+
+# ---------------------------------------------------------------- the compiled panels
+
+
+def test_kernel_is_in_use():
+    assert sx._KERNEL is not None
+
+
+@pytest.mark.parametrize("seed", [11, 12])
+def test_compiled_panels_match_the_numpy_reference(seed, monkeypatch):
+    """sliding_kernel.build_panels and cum against _Leg._build and its numpy cum, on the
+    legs of random phases (every map: linear, square root, sinh, turning ends)."""
+    rng = np.random.default_rng(seed)
+    legs = []
+    build = sx._Leg.__init__
+
+    def keep(self, *args, **kw):
+        build(self, *args, **kw)
+        legs.append((args, kw, self))
+
+    monkeypatch.setattr(sx._Leg, "__init__", keep)
+    for _ in range(40):
+        p, sigma, th, w, om = random_phase(rng)
+        sx.slide_phase(p, sigma, 0.0, th, w, om, T_END)
+    monkeypatch.setattr(sx._Leg, "__init__", build)
+    assert {leg.map for *_, leg in legs} >= {"lin", "sqrt", "sinh", "turn_b"}
+    monkeypatch.setattr(sx, "_KERNEL", None)
+    xs = np.linspace(0.0, 1.0, 13)
+    for args, kw, compiled in legs:
+        ref = sx._Leg(*args, **kw)
+        assert ref.ok == compiled.ok
+        if not ref.ok:
+            continue
+        assert ref.n_panels == compiled.n_panels
+        np.testing.assert_allclose(compiled.edges, ref.edges, rtol=0, atol=0)
+        np.testing.assert_allclose(compiled.total, ref.total, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(compiled.scan_ints, ref.scan_ints, rtol=0, atol=1e-14)
+        args = (compiled.edges, compiled.gs, compiled.offs, compiled.n_panels)
+        got = np.array([sliding_kernel.cum(x, *args) for x in xs]).T
+        np.testing.assert_allclose(got, ref.cum_vec(xs), rtol=0, atol=1e-14)
