@@ -11,8 +11,8 @@ because this machine is shared and noisy:
   finding), i.e. a plain solve_ivp integration at the same accuracy; the final
   positions of the two are compared;
 * all four branches of fig. 2 at 200 values of mu (e = f = 0), against that baseline;
-* transitions for two (e, f), and the share of a frictional transitions call spent in
-  ``solve_ivp`` (cProfile);
+* transitions for two (e, f), and the shares of a frictional transitions call spent in
+  contact phases, in closed-form Coulomb slides and in ``solve_ivp`` (cProfile);
 * the full fig. 3 sweep (20 f + 20 e) on 1 process and on 2 processes
   (``transitions_many(workers=2)``), with a check that both give identical results.
 
@@ -79,7 +79,8 @@ def _transition_figures(t: Transitions) -> dict:
 
 
 def _solve_ivp_share(kw: dict) -> dict:
-    """cProfile of one transitions call: cumulative share of time inside solve_ivp."""
+    """cProfile of one transitions call: cumulative shares of time in the contact phases,
+    in the closed-form Coulomb slides and inside solve_ivp."""
     prof = cProfile.Profile()
     prof.enable()
     transitions(GrainParams(**kw))
@@ -88,9 +89,14 @@ def _solve_ivp_share(kw: dict) -> dict:
     total = max(
         ct for (_f, _l, fn), (_cc, _nc, _tt, ct, _c) in st.stats.items() if fn == "transitions"
     )
-    ivp = phase = 0.0
-    calls = phase_calls = 0
+    ivp = phase = contact = slides = 0.0
+    calls = phase_calls = slide_calls = 0
     for (fname, _line, func), (_cc, nc, _tt, ct, callers) in st.stats.items():
+        fname = fname.replace("\\", "/")
+        if func == "integrate_phase" and fname.endswith("core_grain/rolling.py"):
+            contact += ct
+        if func == "slide_phase" and fname.endswith("core_grain/sliding_exact.py"):
+            slides, slide_calls = slides + ct, slide_calls + nc
         if func == "solve_ivp" and fname.replace("\\", "/").endswith("_ivp/ivp.py"):
             ivp += ct
             calls += nc
@@ -105,6 +111,9 @@ def _solve_ivp_share(kw: dict) -> dict:
         "solve_ivp_calls": calls,
         "sliding_fraction": phase / total if total > 0 else math.nan,
         "sliding_calls": phase_calls,
+        "contact_fraction": contact / total if total > 0 else math.nan,
+        "closed_slide_fraction": slides / total if total > 0 else math.nan,
+        "closed_slide_calls": slide_calls,
     }
 
 
@@ -216,7 +225,7 @@ def render(r: dict) -> str:
         if fw["coulomb_slides"]:
             note += (
                 f" ({fw['coulomb_slides']} Coulomb slide{_s(fw['coulomb_slides'])}: "
-                "solve_ivp in both runs)"
+                "closed form against solve_ivp)"
             )
         base_note = " (the baseline)" if k == 0 else ""
         rows.append(
@@ -303,11 +312,18 @@ def render(r: dict) -> str:
         (t["seconds"] for t in r["transitions"] if t["params"] == pf["params"]), math.nan
     )
     if pf["sliding_calls"] == pf["solve_ivp_calls"]:
-        who = "every one of them a contact phase without a closed form"
+        who = "every one of them a contact phase that the closed forms decline"
     else:
         who = (
             f"{pf['sliding_calls']} of them ({pf['sliding_fraction']:.0%} of the time) "
-            "contact phases without a closed form"
+            "contact phases that the closed forms decline"
+        )
+    contact = ""
+    if "contact_fraction" in pf:
+        contact = (
+            f"{pf['contact_fraction']:.0%} in contact phases (of which "
+            f"{pf['closed_slide_fraction']:.0%} in {pf['closed_slide_calls']} closed-form "
+            "Coulomb slides, `sliding_exact.slide_phase`) and "
         )
     return (
         f"The baseline is the same hybrid model with every contact phase integrated by "
@@ -320,9 +336,10 @@ def render(r: dict) -> str:
         + f"\n\nThe fig. 3 target (< {_g(tg['fig3'])} s) is "
         + " and ".join(met)
         + ". Under cProfile, one transitions call at "
-        f"{_label(pf['params'], ('e', 'f', 'j'))} spends {pf['solve_ivp_fraction']:.0%} of "
-        f"its time in `solve_ivp` ({pf['solve_ivp_calls']} calls, {who}: Coulomb sliding "
-        "with friction, or a phase that starts on the separatrix). cProfile slows "
+        f"{_label(pf['params'], ('e', 'f', 'j'))} spends {contact}"
+        f"{pf['solve_ivp_fraction']:.0%} of its time in `solve_ivp` ({pf['solve_ivp_calls']} "
+        f"calls, {who}: a phase that starts on a separatrix, where the clock diverges). "
+        "cProfile slows "
         f"Python-level calls (this call took {sec(pf['profiled_total_s'])} profiled, "
         f"{sec(unprofiled)} unprofiled), so the share is a guide only.\n\n"
         "Transition points found by the two timed calls, to check that runs did the same "

@@ -9,8 +9,9 @@ s = (theta, theta_dot, Omega, int cos(theta) dt), time in sqrt(d/g'):
   theta_ddot = -sigma f N + sin(theta) + mu cos(theta), Omega_dot = sigma f N / (2j)
   (:func:`rhs_slide`).
 
-Both integrators of a phase, :mod:`core_grain.rolling` (DOP853) and
-:mod:`core_grain.rolling_exact` (closed form), import these from here.
+The integrators of a phase, :mod:`core_grain.rolling` (DOP853), and
+:mod:`core_grain.rolling_exact` and :mod:`core_grain.sliding_exact` (closed forms),
+import these from here.
 """
 
 from __future__ import annotations

@@ -3,8 +3,9 @@ r"""Event-driven hybrid integrator of the single grain on a bumpy line.
 Solves the seed's eq. (2) (Andreotti 2007, EPL 79, 34001) as a hybrid system:
 
 * flights are exact parabolas; impacts are roots of a quartic (:mod:`core_grain.flight`);
-* contact phases (rolling, sliding) are integrated with events located by root
-  finding (:mod:`core_grain.rolling`);
+* contact phases (rolling, sliding) are in closed form, with events located by root
+  finding (:mod:`core_grain.rolling_exact`, :mod:`core_grain.sliding_exact`; DOP853 in
+  :mod:`core_grain.rolling` as the reference and where the closed forms decline);
 * collisions are instantaneous maps with restitution e and the Coulomb impulse
   (:mod:`core_grain.contact`); a grain reaching a hollow collides with the next grain
   (binary collisions only).
@@ -239,7 +240,9 @@ def simulate(
         ``stop(event) -> bool``; the run ends (status "stopped") after the first
         event for which it returns True.
     exact_phases : bool
-        Energy-conserving contact phases in closed form (default) or by DOP853.
+        Contact phases in closed form (default: rolling and frictionless sliding by
+        :mod:`core_grain.rolling_exact`, Coulomb sliding by
+        :mod:`core_grain.sliding_exact`) or every one by DOP853 (False, the reference).
 
     Returns
     -------

@@ -9,8 +9,12 @@ The seed's eq. (2) (Andreotti 2007, EPL 79, 34001) with r = 1, :math:`\dot r = 0
   :math:`\dot\Omega = \sigma f N / (2j)`, :math:`N = \cos\theta - \mu\sin\theta - \dot\theta^2`.
   With f = 0 this is frictionless sliding (T = 0, :math:`\Omega` constant).
 
-Each phase is integrated by ``scipy.integrate.solve_ivp`` (DOP853, tight tolerances)
-and ends at an event located by the solver's root finding: take-off (N = 0),
+:func:`integrate_phase` takes the closed forms where they apply
+(:mod:`core_grain.rolling_exact`: rolling and frictionless sliding;
+:mod:`core_grain.sliding_exact`: Coulomb sliding). Otherwise, and always with
+``exact=False`` (the reference path), the phase is integrated by
+``scipy.integrate.solve_ivp`` (DOP853, tight tolerances) and ends at an event located by
+the solver's root finding: take-off (N = 0),
 slip onset (:math:`|T| = fN`), stick (:math:`s = 0`), or reaching a hollow
 (:math:`\theta = \pm\theta_h`, i.e. touching the neighbour: a collision follows).
 The state carries :math:`\int \cos\theta\,dt` so that orbit averages of the height
@@ -67,8 +71,10 @@ def integrate_phase(
     rtol : float
         Relative tolerance of DOP853; the absolute tolerance is ``rtol`` too.
     exact : bool
-        Use the closed form of :mod:`core_grain.rolling_exact` for the phases that
-        conserve energy (rolling, and sliding with f = 0). False: always DOP853.
+        Use the closed forms: :mod:`core_grain.rolling_exact` for the phases that
+        conserve energy (rolling, and sliding with f = 0), :mod:`core_grain.sliding_exact`
+        for Coulomb sliding (f > 0); a phase they decline (a start on a separatrix) goes
+        to DOP853. False: always DOP853, the reference path.
     """
     if exact:
         if mode == ROLL or p.f == 0.0:

@@ -29,7 +29,9 @@ exactly at that extremum (closed form) and located by Brent's method:
 The clock and the other integrals are quadratures along a leg (a monotone stretch of
 theta): :math:`t = \int d\theta/\sqrt W`, and :math:`\int\sin\theta\,dt`,
 :math:`\int\cos\theta\,dt` (the height integral). A turning-point end is mapped away by
-:math:`\theta = \theta_t \mp D u^2`, where the integrand is smooth; the integrands are then
+:math:`\theta = \theta_t \mp D u^2`, where the integrand is smooth (likewise a slow start,
+about a virtual turning point, and a slow passage over a minimum of W, by a sinh map);
+the integrands are then
 expanded in Chebyshev series on adaptive panels until the series' tail is below 1e-14,
 and integrated term by term (spectral accuracy, no step size). The spin follows without
 another quadrature, since :math:`\sigma f N = \sin\theta + \mu\cos\theta - \ddot\theta`:
@@ -37,8 +39,8 @@ another quadrature, since :math:`\sigma f N = \sin\theta + \mu\cos\theta - \ddot
 .. math:: \Omega = \Omega_0 + \frac{1}{2j}\Big[\int(\sin\theta + \mu\cos\theta)\,dt
           - (\dot\theta - \dot\theta_0)\Big].
 
-The stick event (the slip :math:`\dot\theta - \Omega/2` reaches 0) is bracketed on a
-scan of each leg and located by Brent's method on those series. Phases that start on
+The stick event (the slip :math:`\dot\theta - \Omega/2` reaches 0) is bracketed on the
+nodes of the series and located by Brent's method on them. Phases that start on
 (within 1e-10 of) the separatrix through a maximum of the effective potential, where
 the clock diverges, go back to DOP853 (None), as in :mod:`core_grain.rolling_exact`.
 """
@@ -65,7 +67,6 @@ else:
         _KERNEL = None
 
 _SEPARATRIX = 1e-10  # |W| at a critical point of W below which DOP853 takes over
-_N_SCAN = 24  # sub-intervals of a leg scanned for a sign change of the slip
 _MAX_LEGS = 4  # more turning points than this: DOP853 takes over
 _NCH = 48  # Chebyshev nodes per panel (most legs then need one panel)
 _TAIL = 1e-14  # a panel is converged when its last 3 coefficients are below this
@@ -491,8 +492,8 @@ def _takeoff(n: _ExpTrig, th_a: float, th_b: float, reason: str) -> tuple[float,
 def _stick(dense: SlideDense, leg: _Leg, s: float, reason: str, masked: bool) -> tuple[float, str]:
     """The stick on the leg (sigma times the slip falls to 0), as x, else (1, reason).
 
-    The slip sigma (w - Omega/2) is scanned on _N_SCAN sub-intervals of x and its first
-    fall through 0 is located by Brent's method. At the start of the phase it is masked
+    The slip sigma (w - Omega/2) is scanned on the leg's Chebyshev nodes (48 a panel)
+    and its first fall through 0 is located by Brent's method. At the start it is masked
     (it may start at 0 after a stick or a sticking collision), as in the DOP853 path.
     """
     xs = leg.scan_x

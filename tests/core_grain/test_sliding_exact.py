@@ -92,8 +92,9 @@ def test_starts_near_takeoff_match_dop853(seed):
     for _ in range(30):
         p, sigma, th, w, om = random_phase(rng)
         n_static = math.cos(th) - p.mu * math.sin(th)
-        w = math.copysign(math.sqrt(n_static * (1.0 - 10.0 ** rng.uniform(-8, -2))), w)
-        ex, ode = both(p, sigma, th, w, om)
+        w_new = math.copysign(math.sqrt(n_static * (1.0 - 10.0 ** rng.uniform(-8, -2))), w)
+        om += 2.0 * (w_new - w)  # the same slip, of sign sigma
+        ex, ode = both(p, sigma, th, w_new, om)
         assert_same_end(ex, ode)
 
 
