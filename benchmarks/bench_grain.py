@@ -337,9 +337,14 @@ def render(r: dict) -> str:
         + " and ".join(met)
         + ". Under cProfile, one transitions call at "
         f"{_label(pf['params'], ('e', 'f', 'j'))} spends {contact}"
-        f"{pf['solve_ivp_fraction']:.0%} of its time in `solve_ivp` ({pf['solve_ivp_calls']} "
-        f"calls, {who}: a phase that starts on a separatrix, where the clock diverges). "
-        "cProfile slows "
+        + (
+            f"{pf['solve_ivp_fraction']:.0%} of its time in `solve_ivp` "
+            f"({pf['solve_ivp_calls']} calls, {who}: a phase that starts on a separatrix, "
+            "where the clock diverges). "
+            if pf["solve_ivp_calls"]
+            else "no time in `solve_ivp` (the closed forms declined no phase). "
+        )
+        + "cProfile slows "
         f"Python-level calls (this call took {sec(pf['profiled_total_s'])} profiled, "
         f"{sec(unprofiled)} unprofiled), so the share is a guide only.\n\n"
         "Transition points found by the two timed calls, to check that runs did the same "
