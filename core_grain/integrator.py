@@ -46,6 +46,8 @@ MESSAGES = {
 
 FLIGHT, REST = "flight", "rest"
 MODE_CODES = {FLIGHT: 0, ROLL: 1, SLIDE: 2, REST: 3}
+# Consecutive zero-duration contact phases after which a phase goes to DOP853 (_contact_phase)
+_ZERO_PHASES = 3
 
 
 @dataclass(frozen=True)
@@ -179,7 +181,14 @@ class _Run:
         self.stop, self.exact = stop, exact
         self.segments: list[Segment] = []
         self.events: list[Event] = []
-        self.counts = {"collisions": 0, "flights": 0, "contact_phases": 0, "zeno_cuts": 0}
+        self.counts = {
+            "collisions": 0,
+            "flights": 0,
+            "contact_phases": 0,
+            "zeno_cuts": 0,
+            "zero_phase_fallbacks": 0,
+        }
+        self.zero_phases = 0  # consecutive contact phases of zero duration
         self.final: State = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     def event(self, t, kind, grain, x, y, vx, vy, om) -> bool:
@@ -565,6 +574,12 @@ def _contact_phase(
     (_, _), (utx, uty) = unit_vectors(th)
     w = vx * utx + vy * uty
     end: PhaseEnd = integrate_phase(p, mode, sigma, t, th, w, om, t_end, run.rtol, run.exact)
+    # A closed form that keeps ending its phase where it began (a degenerate start the
+    # closed form misreads) would repeat forever: after a few, the phase goes to DOP853.
+    run.zero_phases = run.zero_phases + 1 if end.t - t <= 1e-13 * max(1.0, abs(t)) else 0
+    if run.exact and run.zero_phases >= _ZERO_PHASES:
+        end = integrate_phase(p, mode, sigma, t, th, w, om, t_end, run.rtol, False)
+        run.counts["zero_phase_fallbacks"] += 1
     run.counts["contact_phases"] += 1
     run.segments.append(Segment(mode, t, end.t, grain, sol=end.sol, y_integral=end.y_integral))
     th, state = _phase_end_state(p, grain, end)

@@ -493,17 +493,22 @@ def _stick(dense: SlideDense, leg: _Leg, s: float, reason: str, masked: bool) ->
     """The stick on the leg (sigma times the slip falls to 0), as x, else (1, reason).
 
     The slip sigma (w - Omega/2) is scanned on the leg's Chebyshev nodes (48 a panel)
-    and its first fall through 0 is located by Brent's method. At the start it is masked
-    (it may start at 0 after a stick or a sticking collision), as in the DOP853 path.
+    and its first fall through 0 (a positive node, then a non-positive one) is located by
+    Brent's method. A slip that starts at or just below 0 (after a stick or a sticking
+    collision) does not stop the leg until it has been positive, as in the DOP853 path;
+    ``masked`` keeps x = 0 itself out of the bracket's sign test.
     """
     xs = leg.scan_x
     vals = dense.slip_at(leg, s, xs, leg.scan_ints)
-    if masked:
-        vals[0] = 1.0
-    bad = np.nonzero(vals[1:] <= 0.0)[0]
-    if not len(bad):
+    # A fall is a positive node followed by a non-positive one. After a stick the slip
+    # starts at 0 and grows, but W near rest (W ~ 1e-13) carries a roundoff of ~1e-11 in
+    # the slip, so the first nodes can read just below 0: that is not a stick (the DOP853
+    # event, direction -1, ignores it too). Taking it for one gave zero-length phases
+    # forever at e = 0, f = 0.0501 (a grain chattering to rest in a hollow).
+    falls = np.nonzero((vals[:-1] > 0.0) & (vals[1:] <= 0.0))[0]
+    if not len(falls):
         return 1.0, reason
-    i = int(bad[0])
+    i = int(falls[0])
     a, b = xs[i], xs[i + 1]
 
     def slip(x: float) -> float:

@@ -7,6 +7,7 @@ path (``integrate_phase(..., exact=False)``, rtol = atol = 1e-12), and the two m
 to 1e-10 at the phase's end: time, reason, theta, w, Omega and the height integral.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -311,3 +312,40 @@ def test_compiled_panels_match_the_numpy_reference(seed, monkeypatch):
         args = (compiled.edges, compiled.gs, compiled.offs, compiled.n_panels)
         got = np.array([sliding_kernel.cum(x, *args) for x in xs]).T
         np.testing.assert_allclose(got, ref.cum_vec(xs), rtol=0, atol=1e-14)
+
+
+# ---------------------------------------------------------------- degenerate starts
+
+
+def test_a_start_just_after_a_stick_near_rest_slides_on():
+    """A grain chattering to rest in a hollow (e = 0, f = 0.0501, from a transitions run
+    that hung): the new slide starts at the stick with |w| ~ 4e-7, where the closed form
+    reads the slip ~1e-11 below 0 at the first nodes. That is not a stick; the phase runs
+    to the back hollow, as DOP853 says (the closed form once ended it at t0, forever)."""
+    p = GrainParams(mu=0.14433831715306888, e=0.0, f=float(np.geomspace(0.01, 0.3, 20)[9]), j=0.05)
+    args = (-1.0, -0.523598775595063, 3.579248368906874e-07, 7.15849673781374e-07)
+    ex, ode = both(p, *args)
+    assert ex.t > 1e-6
+    assert ex.reason == ode.reason == "hollow_back"
+    assert_same_end(ex, ode)
+
+
+def test_repeated_zero_duration_phases_go_to_dop853(monkeypatch):
+    """The integrator's guard: a closed form that keeps ending its phase where it began
+    hands that phase to DOP853 after a few, so a run cannot spin on one instant."""
+    import core_grain.integrator as integ
+
+    real = integ.integrate_phase
+
+    def stuck(p, mode, sigma, t0, theta, w, omega, t_end, rtol, exact=True):
+        end = real(p, mode, sigma, t0, theta, w, omega, t_end, rtol, exact)
+        if exact and mode == SLIDE:  # a degenerate closed form: a stick at t0, every time
+            return dataclasses.replace(end, t=t0, reason="stick")
+        return end
+
+    p = GrainParams(mu=0.2, e=0.0, f=0.05)
+    ref = simulate(p, *push_state(p), t_end=20.0, exact_phases=False)
+    monkeypatch.setattr(integ, "integrate_phase", stuck)
+    run = simulate(p, *push_state(p), t_end=20.0, max_events=5000)
+    assert run.status == ref.status != "max_events"
+    assert run.counts["zero_phase_fallbacks"] > 0
