@@ -17,6 +17,7 @@ import os
 import numpy as np
 
 _IMAG_TOL = 1e-7  # companion-matrix roots this close to the real axis are real candidates
+_GRAZE = 1e-12  # |r'| / max(1, |v|) at a flight's start circle below which it is round-off
 
 # The compiled impact search (numba), unless unavailable or GRANFLOW_PURE_PYTHON=1.
 if os.environ.get("GRANFLOW_PURE_PYTHON", "") == "1":
@@ -82,6 +83,15 @@ def _polish(c: tuple[float, ...], t: float) -> float:
         if abs(step) <= 1e-16 * max(1.0, abs(t)):
             break
     return t
+
+
+def _grazing(c: tuple[float, ...], vx: float, vy: float) -> bool:
+    """A flight that starts on a circle with r' = c[3] / 2 at round-off (|r'| <= 1e-12
+    max(1, |v|)): t = 0 is then a double root. Deflated only once, the cubic keeps a
+    spurious root t ~ 2 |r'| / c[2], which is ~1e-14 when N = -c[2] is near 0 and which a
+    grain leaving a circle tangentially hit again and again (a zero-length flight loop
+    at e = 0, f = 0.05, mu = 0.499)."""
+    return abs(c[3]) <= 2.0 * _GRAZE * max(1.0, math.hypot(vx, vy))
 
 
 def _companion_roots(polys: list[tuple[float, ...]]) -> np.ndarray:
@@ -223,9 +233,13 @@ def next_impact_python(
             if forward and best_t < _reach_time(x0, vx, mu, chunk[0] * lam - 1.0):
                 break  # every later grain is reached only after the impact already found
             polys = [tuple(_quartic(x0 - n * lam, y0, vx, vy, mu)) for n in chunk]
-            if group is first:
-                polys = [c[:4] for c in polys]
-            for n, c, roots in zip(chunk, polys, _companion_roots(polys), strict=True):
+            if group is first:  # t = 0 divided out; twice at a grazing start (see below)
+                polys = [c[:3] if _grazing(c, vx, vy) else c[:4] for c in polys]
+            if group is first:  # degrees may differ: one at a time (at most two grains)
+                roots_of = [_companion_roots([c])[0] for c in polys]
+            else:
+                roots_of = _companion_roots(polys)
+            for n, c, roots in zip(chunk, polys, roots_of, strict=True):
                 t = _first_approach(c, roots, p0, v0, mu, n * lam)
                 if t < best_t:
                     best_t, best_n = t, n

@@ -18,6 +18,7 @@ from numba import njit
 
 _NONE = -(2**62)  # "no grain" sentinel for integer arguments
 _IMAG_TOL = 1e-7
+_GRAZE = 1e-12  # as in flight.py: |r'| / max(1, |v|) at round-off on a start circle
 
 
 @njit(cache=True)
@@ -168,7 +169,9 @@ def next_impact_kernel(x0, y0, vx, vy, mu, lam, start_a, start_b, osculating):
         if n in (_NONE, osculating) or not _in_ranges(n, r_lo, r_hi, nwin):
             continue
         c = _quartic(x0 - n * lam, y0, vx, vy, mu)
-        t = _approach(c, 3, x0, y0, vx, vy, mu, n * lam)
+        # a grazing start (r' = c[3] / 2 at round-off): t = 0 is a double root
+        graze = abs(c[3]) <= 2.0 * _GRAZE * max(1.0, math.hypot(vx, vy))
+        t = _approach(c, 2 if graze else 3, x0, y0, vx, vy, mu, n * lam)
         if t < best_t:
             best_t, best_n = t, n
     best[0], best[1] = best_t, best_n

@@ -118,6 +118,40 @@ def test_bounce_impact_matches_brute_force(lam, mu, frac, rd, w):
     _check_against_brute(p0, v0, mu, lam, (0,))
 
 
+@FAST
+@given(lams, mus, st.floats(-0.98, 0.98), st.floats(-1e-16, 1e-16), st.floats(0.0, 1.0))
+def test_grazing_start_is_a_double_root(lam, mu, frac, rd, excess):
+    """A flight leaving a circle tangentially (r' at round-off, N = cos th - mu sin th -
+    w^2 < 0) does not hit that circle again at once. Its next impact is that of the same
+    flight started clearly receding (r' = 1e-9, where t = 0 is a simple root: the cubic
+    path, checked against brute force above), to the 1e-9 the push moves it by. Once, a
+    root t ~ 1e-14 there made an endless chain of zero-length flights."""
+    th = frac * math.asin(lam / 2.0)
+    s, c = math.sin(th), math.cos(th)
+    n_max = c - mu * s
+    assume(n_max > 1e-3)
+    w = math.sqrt(n_max + 1e-3 + excess * n_max)  # N from -1e-3 to -n_max - 1e-3
+    p0 = (s, c)
+    t, n = flight.next_impact(p0, (rd * s + w * c, rd * c - w * s), mu, lam, (0,))
+    t_ref, n_ref = flight.next_impact(p0, (1e-9 * s + w * c, 1e-9 * c - w * s), mu, lam, (0,))
+    assert t > 1e-6
+    assert n == n_ref
+    assert t == pytest.approx(t_ref, abs=1e-6)
+    t_py, n_py = flight.next_impact_python(p0, (rd * s + w * c, rd * c - w * s), mu, lam, (0,))
+    assert (t_py, n_py) == (pytest.approx(t, rel=1e-12), n)
+
+
+def test_the_grazing_state_of_the_zero_length_flight_loop():
+    """The state that looped (e = 0, f = 0.0501, mu = 0.4994): it leaves grain 173 with
+    r' = -5.6e-17 and N = -0.0096, and lands on grain 174, in both implementations."""
+    x, y, vx, vy = 172.5843741138504, 0.9095356632712985, 0.9654257556884668, 0.4411656974246398
+    args = ((x, y), (vx, vy), 0.4993751892997398, 1.0, (173,), None)
+    for impl in (flight.next_impact, flight.next_impact_python):
+        t, n = impl(*args)
+        assert n == 174
+        assert t == pytest.approx(0.8628479220503388, rel=1e-12)
+
+
 RUNS = [
     {"mu": 0.3, "e": 0.0, "f": 0.0},  # liquid, rolling and hopping
     {"mu": 0.3, "e": 0.0, "f": 10.0},  # liquid with rolling phases
