@@ -48,6 +48,9 @@ FLIGHT, REST = "flight", "rest"
 MODE_CODES = {FLIGHT: 0, ROLL: 1, SLIDE: 2, REST: 3}
 # Consecutive zero-duration contact phases after which a phase goes to DOP853 (_contact_phase)
 _ZERO_PHASES = 3
+# Steps in a row without advancing the clock after which the event loop gives up (a
+# collision cascade, a Zeno cut and a phase take a few; 10^4 is a loop)
+_STALL_STEPS = 10_000
 
 
 @dataclass(frozen=True)
@@ -341,7 +344,18 @@ def _loop(run: _Run, state: State, t_end: float) -> str:
     contact: Contact | None = None  # the contact phase that starts at this instant
     leaving: int | None = None  # after a take-off (N = 0): the grain the parabola osculates
     status: str | None = None
+    t_last, still = state[0], 0  # steps in a row that have not advanced the clock
     while status is None:
+        if state[0] > t_last:
+            t_last, still = state[0], 0
+        else:
+            still += 1
+            if still > _STALL_STEPS:  # a loop of zero-length steps: an error, never a hang
+                msg = (
+                    f"the event loop stalled at t = {t_last!r} ({_STALL_STEPS} steps without "
+                    f"advancing the clock; state {state!r}, {run.p})"
+                )
+                raise RuntimeError(msg)
         if _out_of_events(run):
             status = "max_events"
         elif contact is not None:
