@@ -665,17 +665,12 @@ def test_inelastic_collapse_on_top_of_a_grain(e):
 def test_a_loop_of_zero_length_steps_is_an_error_not_a_hang(monkeypatch):
     """The stall guard: flights that never advance the clock (as a spurious t ~ 1e-14 root
     once made) end the run with a RuntimeError naming the instant, not an endless loop."""
-    import core_grain.flight as fl
+    import core_grain.integrator as integ
 
+    def stuck(run, state, t_end, leaving):  # a flight that goes nowhere
+        return None, state
+
+    monkeypatch.setattr(integ, "_flight", stuck)
     p = GrainParams(mu=0.3, e=0.0, f=0.0)
-    real = fl.next_impact
-    calls = {"n": 0}
-
-    def stuck(p0, v0, mu, lam, start=(), osculating=None):
-        calls["n"] += 1
-        t, n = real(p0, v0, mu, lam, start, osculating)
-        return (0.0, n) if calls["n"] > 5 else (t, n)
-
-    monkeypatch.setattr(fl, "next_impact", stuck)
-    with pytest.raises(RuntimeError, match="stalled at t = "):
-        simulate(p, *orbits.push_state(p), t_end=50.0)
+    with pytest.raises(RuntimeError, match=r"stalled at t = 0\.0"):
+        simulate(p, 0.3, 2.0, 0.1, 0.0, 0.0, t_end=50.0)  # in the air: a flight comes first
