@@ -123,8 +123,8 @@ def test_bounce_impact_matches_brute_force(lam, mu, frac, rd, w):
 def test_grazing_start_is_a_double_root(lam, mu, frac, rd, excess):
     """A flight leaving a circle tangentially (r' at round-off, N = cos th - mu sin th -
     w^2 < 0) does not hit that circle again at once. Its next impact is that of the same
-    flight started clearly receding (r' = 1e-9, where t = 0 is a simple root: the cubic
-    path, checked against brute force above), to the 1e-9 the push moves it by. Once, a
+    flight started clearly receding (r' = 1e-10, where t = 0 is a simple root: the cubic
+    path, checked against brute force above), to the ~2e-10 / (-N) the push moves it by. Once, a
     root t ~ 1e-14 there made an endless chain of zero-length flights."""
     th = frac * math.asin(lam / 2.0)
     s, c = math.sin(th), math.cos(th)
@@ -133,7 +133,7 @@ def test_grazing_start_is_a_double_root(lam, mu, frac, rd, excess):
     w = math.sqrt(n_max + 1e-3 + excess * n_max)  # N from -1e-3 to -n_max - 1e-3
     p0 = (s, c)
     t, n = flight.next_impact(p0, (rd * s + w * c, rd * c - w * s), mu, lam, (0,))
-    t_ref, n_ref = flight.next_impact(p0, (1e-9 * s + w * c, 1e-9 * c - w * s), mu, lam, (0,))
+    t_ref, n_ref = flight.next_impact(p0, (1e-10 * s + w * c, 1e-10 * c - w * s), mu, lam, (0,))
     assert t > 1e-6
     assert n == n_ref
     assert t == pytest.approx(t_ref, abs=1e-6)
