@@ -255,6 +255,9 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     except tomllib.TOMLDecodeError as exc:
         msg = f"{p}: invalid TOML: {exc}"
         raise ValueError(msg) from None
+    except UnicodeDecodeError as exc:
+        msg = f"{p}: not a UTF-8 text file (byte {exc.start}: {exc.reason}); expected TOML"
+        raise ValueError(msg) from None
 
 
 def _without_reserved(cfg: Mapping[str, Any]) -> dict[str, Any]:

@@ -337,24 +337,42 @@ class TabulatedThickness(_Curve):
     def from_csv(
         cls, path: str | Path, curve: CurveKind = "stop", kappa: float = 1.0
     ) -> TabulatedThickness:
-        """Read a CSV with header columns ``h`` (m) and ``theta_deg`` ('#' lines skipped)."""
-        with Path(path).open(newline="") as fh:
-            rows = [line for line in fh if line.strip() and not line.lstrip().startswith("#")]
-        reader = csv.DictReader(rows)
+        """Read a CSV with header columns ``h`` (m) and ``theta_deg`` ('#' lines skipped).
+
+        Every error (not UTF-8 text, a missing column, a cell that is not a finite
+        number, values out of range) is a ValueError naming the file (and the line).
+        """
+        try:
+            with Path(path).open(newline="", encoding="utf-8-sig") as fh:
+                lines = list(enumerate(fh, start=1))
+        except UnicodeDecodeError as exc:
+            msg = f"{path}: not a UTF-8 text file (byte {exc.start}: {exc.reason}); expected a CSV"
+            raise ValueError(msg) from None
+        rows = [(n, t) for n, t in lines if t.strip() and not t.lstrip().startswith("#")]
+        reader = csv.DictReader([t for _, t in rows])
         cols = reader.fieldnames or []
         if "h" not in cols or "theta_deg" not in cols:
             msg = f"{path}: thickness data need columns 'h' (m) and 'theta_deg'; found {cols}"
             raise ValueError(msg)
         hs, ths = [], []
-        for row in reader:
+        for k, row in enumerate(reader, start=1):
+            line = rows[k][0] if k < len(rows) else "?"
             try:
-                hs.append(float(row["h"]))
-                ths.append(float(row["theta_deg"]))
+                h, th = float(row["h"]), float(row["theta_deg"])
             except (TypeError, ValueError):
-                msg = f"{path}: non-numeric row {row}"
+                msg = f"{path}, line {line}: h={row['h']!r}, theta_deg={row['theta_deg']!r} "
+                msg += "must be numbers"
                 raise ValueError(msg) from None
+            if not (math.isfinite(h) and math.isfinite(th)):
+                msg = f"{path}, line {line}: h={h!r}, theta_deg={th!r} must be finite"
+                raise ValueError(msg)
+            hs.append(h)
+            ths.append(th)
         order = np.argsort(hs)
-        return cls(tuple(np.asarray(hs)[order]), tuple(np.asarray(ths)[order]), curve, kappa)
+        try:
+            return cls(tuple(np.asarray(hs)[order]), tuple(np.asarray(ths)[order]), curve, kappa)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
 
     def tan_theta(self, h: ArrayLike) -> NDArray[np.float64]:
         """Interpolated tan(theta(h)) for h in metres (constant outside the data)."""

@@ -23,6 +23,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -177,7 +178,14 @@ def load_friction_data(path: str | Path) -> FrictionData:
     if not p.is_file():
         msg = f"data file {str(p)!r} not found"
         raise FileNotFoundError(msg)
-    text = p.read_text(encoding="utf-8-sig")
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        msg = f"{p}: not a UTF-8 text file (byte {exc.start}: {exc.reason}); expected a CSV"
+        raise ValueError(msg) from None
+    if "\x00" in text:
+        msg = f"{p}: holds NUL bytes, not a CSV text file"
+        raise ValueError(msg)
     comments: list[str] = []
     rows: list[tuple[int, str]] = []
     for n, line in enumerate(text.splitlines(), start=1):
@@ -230,14 +238,21 @@ def load_friction_data(path: str | Path) -> FrictionData:
     if not values["I"]:
         msg = f"{where}: header found on line {header_line} but no data rows"
         raise ValueError(msg)
-    return FrictionData(
-        i=np.array(values["I"]),
-        mu=np.array(values["mu"]),
-        sigma=np.array(values["sigma"]) if "sigma" in values else None,
-        series=tuple(labels) if "series" in header else None,
-        source=where,
-        comments=tuple(comments),
-    )
+    try:
+        return FrictionData(
+            i=np.array(values["I"]),
+            mu=np.array(values["mu"]),
+            sigma=np.array(values["sigma"]) if "sigma" in values else None,
+            series=tuple(labels) if "series" in header else None,
+            source=where,
+            comments=tuple(comments),
+        )
+    except ValueError as exc:  # a value out of range: name the file and its line
+        msg = str(exc)
+        k = re.search(r"at point (\d+)", msg)
+        if k is not None:
+            msg = msg.replace(k.group(0), f"on line {rows[1 + int(k.group(1))][0]}")
+        raise ValueError(f"{where}: {msg}") from None
 
 
 def write_friction_data(path: str | Path, data: FrictionData, comments: Sequence[str] = ()) -> None:

@@ -37,6 +37,10 @@ import numpy as np
 from granflow.sweep.tasks import Computation, get_computation
 
 TOP_LEVEL_KEYS = ("computation", "description", "seed", "fixed", "axes")
+MAX_POINTS = 100_000
+"""The largest grid :func:`load_sweep` accepts unless told otherwise (``--grid-limit``)."""
+MAX_RANGE_COUNT = 10_000_000
+"""The most values a START:STOP:COUNT range makes, whatever the grid limit."""
 
 Value = float | int | str
 
@@ -140,8 +144,11 @@ def _parse_range(name: str, text: str) -> list[float]:
     if not (math.isfinite(start) and math.isfinite(stop)):
         msg = f"axes.{name}={text!r}: START and STOP must be finite"
         raise ValueError(msg)
-    if count < 1:
-        msg = f"axes.{name}={text!r}: COUNT={count} is out of range: COUNT must be >= 1"
+    if not 1 <= count <= MAX_RANGE_COUNT:
+        msg = (
+            f"axes.{name}={text!r}: COUNT={count} is out of range: COUNT must be an integer "
+            f"in [1, {MAX_RANGE_COUNT}]"
+        )
         raise ValueError(msg)
     if log:
         if not (start > 0.0 and stop > 0.0):
@@ -173,14 +180,48 @@ def _coerce(where: str, value: Any, comp: Computation, name: str) -> Value:
     return float(value)
 
 
-def parse_sweep(data: Mapping[str, Any], source: str = "sweep") -> SweepSpec:
+def _axis_count(raw: Any, kind: str) -> int | None:
+    """The number of values of an axis, without making them (None: not known yet)."""
+    if isinstance(raw, str) and kind != "str":
+        parts = raw.split(":")
+        try:
+            return int(parts[2]) if len(parts) in (3, 4) else None
+        except ValueError:
+            return None
+    return len(raw) if isinstance(raw, list) else 1
+
+
+def check_grid_size(counts: Mapping[str, int], limit: int | None, source: str) -> None:
+    """ValueError if the grid of the axes' ``counts`` has more than ``limit`` points."""
+    if limit is None:
+        return
+    if isinstance(limit, bool) or not isinstance(limit, int) or limit < 1:
+        msg = f"grid limit={limit!r} is out of range: it must be an integer >= 1"
+        raise ValueError(msg)
+    total = math.prod(max(1, c) for c in counts.values())
+    if total > limit:
+        shape = " x ".join(f"{k} {c}" for k, c in counts.items())
+        msg = (
+            f"{source}: the grid has {total:.4g} points ({shape}), more than the limit "
+            f"of {limit} points: sweep fewer values, or raise the limit with --grid-limit"
+        )
+        raise ValueError(msg)
+
+
+def parse_sweep(
+    data: Mapping[str, Any], source: str = "sweep", max_points: int | None = None
+) -> SweepSpec:
     """Validate a parsed sweep file (a TOML document as a dict).
+
+    ``max_points`` bounds the number of grid points (None: no bound); the bound is
+    checked before any axis is made.
 
     Raises
     ------
     ValueError
         Unknown keys (named), an unknown computation, a parameter given twice,
-        a bad range or value; the message names the key.
+        a bad range or value, a grid larger than ``max_points``; the message names
+        the key.
     """
     unknown = [k for k in data if k not in TOP_LEVEL_KEYS]
     if unknown:
@@ -217,6 +258,8 @@ def parse_sweep(data: Mapping[str, Any], source: str = "sweep") -> SweepSpec:
         msg = f"{source}: parameter(s) {both} are both fixed and swept"
         raise ValueError(msg)
     fixed = tuple((k, _coerce(f"fixed.{k}", v, comp, k)) for k, v in tables["fixed"].items())
+    counts = {name: _axis_count(raw, comp.param(name).kind) for name, raw in tables["axes"].items()}
+    check_grid_size({k: c for k, c in counts.items() if c is not None}, max_points, source)
     axes = []
     for name, raw in tables["axes"].items():
         if isinstance(raw, str) and comp.param(name).kind != "str":
@@ -239,12 +282,31 @@ def parse_sweep(data: Mapping[str, Any], source: str = "sweep") -> SweepSpec:
     return SweepSpec(comp.name, fixed, tuple(axes), seed, description)
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
-    """Read and validate a TOML sweep file (see the module docstring)."""
+def load_sweep(path: str | Path, max_points: int | None = MAX_POINTS) -> SweepSpec:
+    """Read and validate a TOML sweep file (see the module docstring).
+
+    ``max_points`` bounds the grid (None: no bound); every error is a ValueError naming
+    the file and the key.
+    """
     p = Path(path)
-    with p.open("rb") as fh:
-        data = tomllib.load(fh)
-    return parse_sweep(data, source=str(p))
+    if not p.is_file():
+        why = "is a directory" if p.is_dir() else "does not exist"
+        msg = f"sweep file {str(p)!r} {why}"
+        raise ValueError(msg)
+    try:
+        with p.open("rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        msg = f"{p}: invalid TOML: {exc}"
+        raise ValueError(msg) from None
+    except UnicodeDecodeError as exc:
+        msg = f"{p}: not a UTF-8 text file (byte {exc.start}: {exc.reason}); expected TOML"
+        raise ValueError(msg) from None
+    try:
+        return parse_sweep(data, source=str(p), max_points=max_points)
+    except ValueError as exc:  # every message names the file, then the key
+        text = str(exc)
+        raise ValueError(text if text.startswith(str(p)) else f"{p}: {text}") from None
 
 
 def spec_from_dict(data: Mapping[str, Any]) -> SweepSpec:

@@ -64,6 +64,7 @@ class SweepSummary:
     elapsed_s: float
     status: str  # "complete" | "incomplete"
     message: str
+    rejected: tuple[dict[str, str], ...] = ()  # unsound records moved aside, recomputed
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -104,8 +105,18 @@ def _pool(n: int, preload: tuple[str, ...]) -> ProcessPoolExecutor:
 
 @contextlib.contextmanager
 def _lock(path: Path) -> Iterator[None]:
-    """Exclusive lock on the sweep directory, released even on SIGKILL (flock)."""
-    fh = (path / ".lock").open("w")
+    """Exclusive lock on the sweep directory, released even on SIGKILL (flock).
+
+    ValueError naming the lock file if it cannot be opened (a read-only folder).
+    """
+    try:
+        fh = (path / ".lock").open("a")
+    except OSError as exc:
+        msg = (
+            f"out={str(path)!r}: cannot take the lock {str(path / '.lock')!r} "
+            f"({exc.strerror}): the sweep folder must be writable"
+        )
+        raise ValueError(msg) from None
     try:
         fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
@@ -184,8 +195,12 @@ def run_sweep(
     t0 = time.perf_counter()
     out = Path(out)
     _check_arguments(workers, scheduler, executor)
-    store = SweepStore(out, spec, resume=resume)
-    with _lock(out):
+    _check_out(out, resume)
+    out.mkdir(parents=True, exist_ok=True)
+    with _lock(out):  # before anything in OUT is written, moved or removed
+        store = SweepStore(out, spec, resume=resume)
+        store.remove_stale_temporaries()
+        rejected = store.reject(store.scan()[1]) if resume else []
         plan = _plan(spec, store, retry_failed=retry_failed, max_points=max_points)
         ex = _open_executor(
             spec, plan.todo, workers=workers, scheduler=scheduler, executor=executor
@@ -197,7 +212,18 @@ def run_sweep(
                 flight.fill()
                 flight.collect()
         nc = str(store.write_netcdf()) if netcdf else None
-    return _summary(spec, out, nc, tally, plan, ex.label, t0)
+    return _summary(spec, out, nc, tally, plan, ex.label, t0, rejected)
+
+
+def _check_out(out: Path, resume: bool) -> None:
+    """ValueError for an ``out`` that is a file, or that holds no sweep to resume."""
+    if out.exists() and not out.is_dir():
+        msg = f"out={str(out)!r} exists and is not a directory"
+        raise ValueError(msg)
+    if resume and not (out / "spec.json").is_file():
+        where = "does not exist" if not out.exists() else "holds no sweep (no spec.json)"
+        msg = f"out={str(out)!r} {where}: nothing to resume (run without --resume to start)"
+        raise ValueError(msg)
 
 
 @dataclass(frozen=True)
@@ -227,7 +253,7 @@ def _plan(
     """The points with no record (with ``retry_failed`` also those not "ok"), at most
     ``max_points`` of them, and the counts of the records kept as finished."""
     records = list(store.records())
-    done = store.finished()
+    done = {r["index"] for r in records}
     if retry_failed:
         done -= {r["index"] for r in records if r["status"] != "ok"}
     todo = [i for i in range(spec.size) if i not in done]
@@ -444,7 +470,14 @@ class _InFlight:
 
 
 def _summary(
-    spec: SweepSpec, out: Path, nc: str | None, tally: _Tally, plan: _Plan, label: str, t0: float
+    spec: SweepSpec,
+    out: Path,
+    nc: str | None,
+    tally: _Tally,
+    plan: _Plan,
+    label: str,
+    t0: float,
+    rejected: list[dict[str, str]] | None = None,
 ) -> SweepSummary:
     """The summary of a run from its final counts."""
     counts = tally.counts
@@ -455,6 +488,8 @@ def _summary(
         f"{done}/{spec.size} points done ({failed} failed), "
         f"{tally.computed} computed in this run, {plan.skipped} found finished"
     )
+    if rejected:
+        message += f", {len(rejected)} unsound record(s) moved to {out / 'rejected'} and recomputed"
     return SweepSummary(
         out=str(out),
         netcdf=nc,
@@ -471,6 +506,7 @@ def _summary(
         elapsed_s=time.perf_counter() - t0,
         status="complete" if pending == 0 else "incomplete",
         message=message,
+        rejected=tuple(rejected or ()),
     )
 
 

@@ -167,7 +167,9 @@ def test_store_is_atomic_and_ignores_stale_temporaries(tmp_path):
     (store.points / ".00000002.json.999.tmp").write_text('{"index": 2, "stat')  # a kill mid-write
     store.write(tasks_mod.run_point(spec.computation, spec.point(0), spec.seed, 0))
     assert store.finished() == {0}
-    SweepStore(tmp_path / "s", spec, resume=True)  # reopening removes the stale temporary
+    SweepStore(tmp_path / "s", spec, resume=True)  # reopening alone removes nothing ...
+    assert list(store.points.glob(".*.tmp"))
+    assert store.remove_stale_temporaries()  # ... the runner does, under the lock
     assert not list(store.points.glob(".*.tmp"))
     rec = json.loads(store.record_path(0).read_text())
     assert rec["status"] == "ok"
