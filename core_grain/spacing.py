@@ -31,7 +31,7 @@ import numpy as np
 from core_grain.liquid_search import find_liquid
 from core_grain.orbits import liquid_state
 from core_grain.params import J_SEED, GrainParams
-from core_grain.transition_points import find_mu_d
+from core_grain.transition_points import check_spacing, find_mu_d
 
 
 @dataclass(frozen=True)
@@ -183,6 +183,8 @@ def spacing_sweep(
     if not lams:
         msg = "lams is empty: give at least one spacing in [1, 2)"
         raise ValueError(msg)
+    for lam in lams:
+        check_spacing(lam)
     pts: list[SpacingPoint] = []
     for k, lam in enumerate(lams):
         # mu_d grows with lam: the last mu_d at a smaller spacing bounds the next one below

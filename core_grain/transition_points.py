@@ -45,6 +45,7 @@ N_GRAINS_INF = 2000
 
 _N_BRACKET = 200  # grains per run while bracketing mu_inf
 _I_D_MAX, _DMU_MAX = 100.0, 1e3  # upper bounds of the eq. (3) fit
+MU_MAX = 10.0  # the largest mu of GrainParams (core_grain.params)
 _DMULT = 0.1  # largest change of the leading multiplier over one step on a smooth piece
 _GRAZE = 1e-4  # steps at most this long cross a jump of the multiplier (a grazing point)
 _JUMP = 0.05  # largest distance of a continued orbit from its prediction (rad, d sqrt(Pd/m))
@@ -323,6 +324,26 @@ def _no_liquid(base: dict, tol_mu: float, found) -> Transitions:
     )
 
 
+LAM_MAX = 2.0 * math.sin(math.atan(MU_MAX))
+"""The widest spacing whose mu_s = tan(asin(lam / 2)) is inside mu's range [0, MU_MAX]."""
+
+
+def check_spacing(lam: float) -> float:
+    """``lam`` if the transitions can be searched at it, else ValueError naming lam.
+
+    The search bisects in mu up to mu_s = tan(asin(lam / 2)), which must be a valid
+    mu: lam <= 2 sin(atan(MU_MAX)) = 1.99007.
+    """
+    if math.isfinite(lam) and 1.0 <= lam <= LAM_MAX:
+        return lam
+    mu_s = math.tan(math.asin(lam / 2.0)) if 1.0 <= lam < 2.0 else math.nan
+    why = f" (mu_s = tan(asin(lam/2)) = {mu_s:.4g} exceeds mu's range [0, {MU_MAX:g}])"
+    msg = f"lam={lam} is out of range for the transitions: lam must lie in [1, {LAM_MAX:.5f}]" + (
+        why if math.isfinite(mu_s) else ""
+    )
+    raise ValueError(msg)
+
+
 def transitions(
     p: GrainParams,
     tol_mu: float = 1e-6,
@@ -361,6 +382,7 @@ def transitions(
     if not (isinstance(n_grains_inf, int | np.integer) and 20 <= n_grains_inf <= 1_000_000):
         msg = f"n_grains_inf={n_grains_inf!r} is out of range: must be an integer in [20, 1e6]"
         raise ValueError(msg)
+    check_spacing(p.lam)
     base = dict(e=p.e, f=p.f, j=p.j, lam=p.lam, mu_s=p.mu_s)
     found = find_liquid(p, starts, seeds)
     if found.orbit is None:

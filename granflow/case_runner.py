@@ -390,7 +390,10 @@ def load_user_file(path: str | Path, root: str | Path | None = None) -> tuple[Ca
             f'e.g. case = "{DEFAULT_CASE}" (known cases: {known})'
         )
         raise ValueError(msg)
-    return get_case(name, root), cfg
+    try:
+        return get_case(name, root), cfg
+    except ValueError as exc:  # name the file that names the case
+        raise ValueError(f"{path}: {exc}") from None
 
 
 @dataclass(frozen=True)

@@ -420,6 +420,19 @@ def goodness_of_fit(
     return GoodnessOfFit(residuals, chi2, dof, rms, p_value)
 
 
+_SINGULAR = 1e-10  # smallest eigenvalue of a usable correlation matrix
+
+
+def _singular(cov: NDArray[np.float64]) -> bool:
+    """True if the correlation matrix of ``cov`` is singular (or not finite)."""
+    c = np.asarray(cov, dtype=float)
+    d = np.diag(c)
+    if not np.all(np.isfinite(c)) or np.any(d <= 0.0):
+        return False  # the errors are inf or NaN: the caller reports the lost covariance
+    corr = c / np.sqrt(np.outer(d, d))
+    return bool(np.linalg.eigvalsh(0.5 * (corr + corr.T)).min() < _SINGULAR)
+
+
 def _fit_status(
     law: str,
     popt: NDArray[np.float64],
@@ -428,11 +441,21 @@ def _fit_status(
     cov_warned: bool,
     gof: GoodnessOfFit,
     weighted: bool,
+    n_distinct: int | None = None,
+    cov: NDArray[np.float64] | None = None,
 ) -> tuple[int, str]:
-    """(status code, message): covariance lost, a parameter at a bound, undetermined, or ok."""
+    """(status code, message): too few distinct I, covariance lost or singular, a
+    parameter at a bound, undetermined, or ok."""
     spec = _spec(law)
     lower = _bounds()[0]
     n_par = len(spec.names)
+    if n_distinct is not None and n_distinct < n_par:
+        return UNDETERMINED, (
+            f"{MESSAGES[UNDETERMINED]}: the data hold {n_distinct} distinct I value(s), "
+            f"too few for {n_par} parameters (need at least {n_par})"
+        )
+    if cov is not None and _singular(cov):
+        return NO_COVARIANCE, f"{MESSAGES[NO_COVARIANCE]}: the parameters' correlation is singular"
     at_bound = [spec.names[k] for k in range(n_par) if popt[k] <= lower[k] * (1 + 1e-6) + 1e-10]
     undetermined = [n for n, v, e in zip(spec.names, values, errors, strict=True) if e > abs(v)]
     if cov_warned or not all(math.isfinite(e) for e in errors):
@@ -510,7 +533,17 @@ def fit_law(
     cov, errors = law_covariance(law, pcov)
     fitted = spec.make(*values)
     gof = goodness_of_fit(fitted, x, y, s, len(spec.names))
-    status, message = _fit_status(law, popt, values, errors, cov_warned, gof, s is not None)
+    status, message = _fit_status(
+        law,
+        popt,
+        values,
+        errors,
+        cov_warned,
+        gof,
+        s is not None,
+        n_distinct=int(np.unique(x).size),
+        cov=cov,
+    )
     return FitResult(
         law=fitted,
         law_name=law,

@@ -134,8 +134,10 @@ def check_input_file(path: str, option: str) -> None:
         raise UsageError(msg)
     if not p.exists():
         base = _existing_ancestor(p)
-        why = f"{str(base)!r} is a file, not a folder" if not base.is_dir() else "no such file"
-        msg = f"{shown} cannot be read: {why}"
+        if not base.is_dir():
+            msg = f"{shown} cannot be read: {str(base)!r} is a file, not a folder"
+        else:
+            msg = f"{shown} not found: the file does not exist"
         raise UsageError(msg)
     if not p.is_file():
         msg = f"{shown} is not a regular file"

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
-from continuum.laws.fitting import LAWS, FitResult, fit_law
+from continuum.laws.fitting import LAWS, NO_COVARIANCE, UNDETERMINED, FitResult, fit_law
+from granflow.cli import UsageError
 from granflow.cli.output import (
     DIMENSIONLESS,
     FIT_STATUS,
@@ -93,7 +95,15 @@ def fit_json(fit: FitResult, source: str) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     data = load_friction_data(args.data)
-    fit = fit_law(data.i, data.mu, data.sigma, law=args.law, absolute_sigma=not args.relative_sigma)
+    if args.relative_sigma and data.sigma is None:
+        msg = f"--relative-sigma: {data.source} has no sigma column (it would be ignored)"
+        raise UsageError(msg)
+    try:
+        fit = fit_law(
+            data.i, data.mu, data.sigma, law=args.law, absolute_sigma=not args.relative_sigma
+        )
+    except ValueError as exc:  # the data cannot be fitted: name the file
+        raise ValueError(f"{data.source}: {exc}") from None
     if args.plot:
         from granflow.plotting.rheology import plot_fits, save_figure
 
@@ -106,5 +116,9 @@ def run(args: argparse.Namespace) -> int:
         emit_json(out, args.pretty)
     elif not args.quiet:
         print(_text(fit, data.source))
-    # A converged fit with a degenerate parameter is reported, not an error.
-    return 0 if all(math.isfinite(v) for v in fit.values) else 1
+    # A parameter at its bound is reported, not an error; data that do not determine the
+    # law (too few distinct I, a singular covariance) are: the JSON says why, exit 1.
+    if fit.status in (NO_COVARIANCE, UNDETERMINED) or not all(math.isfinite(v) for v in fit.values):
+        print(f"granflow: result flagged: {data.source}: {fit.message}", file=sys.stderr)
+        return 1
+    return 0

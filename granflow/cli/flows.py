@@ -26,6 +26,7 @@ from continuum.flows.incline import flow_rule, solve_incline, threshold_curves
 from continuum.flows.shear import band_thickness_curve, solve_shear
 from continuum.laws.thickness import AnyThickness, bind_thickness
 from granflow.cli import UsageError
+from granflow.cli.checks import check_count
 from granflow.cli.options import (
     add_law_options,
     add_material_options,
@@ -282,8 +283,26 @@ def _save(fig, path: str) -> None:  # type: ignore[no-untyped-def]
     save_figure(fig, path)
 
 
+N_POINTS_MAX = 100_000
+"""The finest grid of the steady profiles (``--n-points``)."""
+N_ALPHA_MAX = 10_000
+"""The most slopes of ``hstop``'s curves (``--n-alpha``)."""
+
+
+def check_thick(value: float, option: str, d: float, what: str) -> None:
+    """UsageError unless ``value`` (a layer or a gap, m) spans at least one grain ``d``."""
+    if value < d:
+        msg = (
+            f"{option}={value:g} is out of range: the {what} must be at least one grain "
+            f"thick, {option} >= --d = {d:g} m"
+        )
+        raise UsageError(msg)
+
+
 def run_incline(args: argparse.Namespace) -> int:
+    check_count(args.n_points, "--n-points", 2, N_POINTS_MAX)
     material = material_from_args(args)
+    check_thick(args.h, "--h", material.d, "layer")
     law = law_from_args(args)
     thickness = thickness_from_args(args)
     kw = {"thickness": thickness, "n_eff": args.n_eff, "n_points": args.n_points}
@@ -332,9 +351,20 @@ def require_thickness(thickness: AnyThickness | None) -> AnyThickness:
 
 
 def hstop_slopes(alpha_min: float, alpha_max: float, n_alpha: int) -> np.ndarray:
-    """``hstop`` option check: the ``--n-alpha`` slopes of the curves, in degrees."""
+    """``hstop`` option check: the ``--n-alpha`` slopes of the curves, in degrees.
+
+    Each end in (0, 90) degrees, --alpha-min < --alpha-max, --n-alpha in [2, 10000].
+    """
     if n_alpha < 2:
         msg = f"--n-alpha={n_alpha} is out of range: it must be >= 2"
+        raise UsageError(msg)
+    check_count(n_alpha, "--n-alpha", 2, N_ALPHA_MAX)
+    for option, a in (("--alpha-min", alpha_min), ("--alpha-max", alpha_max)):
+        if not 0.0 < a < 90.0:
+            msg = f"{option}={a:g} is out of range: {option} must lie in (0, 90) degrees"
+            raise UsageError(msg)
+    if not alpha_min < alpha_max:
+        msg = f"--alpha-min={alpha_min:g} must be below --alpha-max={alpha_max:g}"
         raise UsageError(msg)
     return np.linspace(alpha_min, alpha_max, n_alpha)
 
@@ -361,6 +391,9 @@ def rule_slopes(
 ) -> np.ndarray:
     """The slopes of the flow rule: ``--rule-alphas``, else :func:`default_rule_slopes`."""
     if given is not None:
+        if not given or not all(0.0 < a < 90.0 for a in given):
+            msg = f"--rule-alphas={given}: every slope must lie in (0, 90) degrees"
+            raise UsageError(msg)
         return np.asarray(given, dtype=float)
     return default_rule_slopes(alphas, h_stop, mu_max)
 
@@ -503,13 +536,13 @@ def run_hstop(args: argparse.Namespace) -> int:
     Check the options, compute the curves on the slopes, then the flow rule on its own
     grid, and write (CSV of the curves, plot), then print (JSON or text).
     """
+    alphas = hstop_slopes(args.alpha_min, args.alpha_max, args.n_alpha)
+    ratios = rule_ratios(args.rule_ratios)
     material = material_from_args(args)
     law = law_from_args(args)
     thickness = require_thickness(thickness_from_args(args))
-    alphas = hstop_slopes(args.alpha_min, args.alpha_max, args.n_alpha)
     curves = threshold_curves(alphas, law, thickness, material)
     rule_alphas = rule_slopes(args.rule_alphas, alphas, curves.h_stop, law.mu_max)
-    ratios = rule_ratios(args.rule_ratios)
     rule = hstop_flow_rule(rule_alphas, ratios, law, thickness, material, args)
     if args.csv:
         _write_columns(args.csv, hstop_columns(curves, material.d))
@@ -541,8 +574,11 @@ def shear_band_sweep(args: argparse.Namespace, law: Any, material: Any) -> Any:
 
     Raises UsageError if the cell is driven at ``--tau``: the sweep is at fixed velocity.
     """
-    if not args.band_sweep:
+    if args.band_sweep is None:
         return None
+    if not args.band_sweep or not all(x > 0 for x in args.band_sweep):
+        msg = f"--band-sweep={args.band_sweep}: give P_w/(rho g d) values, each > 0"
+        raise UsageError(msg)
     if args.v_wall is None:
         msg = "--band-sweep needs --v-wall (the sweep is at fixed wall velocity)"
         raise UsageError(msg)
@@ -620,8 +656,12 @@ def run_shear(args: argparse.Namespace) -> int:
     Solve the cell, then the optional band sweep, and write (CSV of the profile, plot),
     then print (JSON or text).
     """
+    check_count(args.n_points, "--n-points", 2, N_POINTS_MAX)
     material = material_from_args(args)
+    check_thick(args.gap, "--gap", material.d, "gap")
     law = law_from_args(args)
+    if args.band_sweep is not None and args.v_wall is None:
+        shear_band_sweep(args, law, material)  # refuses --band-sweep with --tau, up front
     r = solve_shear(
         law, material, v_wall=args.v_wall, tau=args.tau, gravity=args.gravity, **shear_cell(args)
     )

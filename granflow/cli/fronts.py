@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -190,34 +191,35 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument(
         "--grain-diameter",
         type=float,
-        default=5e-4,
+        default=None,
         metavar="M",
-        help="grain diameter in m, to evaluate the thickness law (default 5e-4)",
+        help="grain diameter in m, to evaluate the thickness law (default 5e-4; only with "
+        "a thickness law)",
     )
     add_thickness_options(p)
     s = p.add_argument_group("scenario parameters")
-    s.add_argument("--h-inf", type=float, default=2.0, help="rigid: fed thickness in d (2)")
-    s.add_argument("--bed", type=float, default=5.0, help="erodible: static layer in d (5)")
+    s.add_argument("--h-inf", type=float, default=None, help="rigid: fed thickness in d (2)")
+    s.add_argument("--bed", type=float, default=None, help="erodible: static layer in d (5)")
     s.add_argument(
         "--trigger",
         choices=("feed", "release"),
-        default="feed",
+        default=None,
         help="erodible: feed at the top or release a surface patch (feed)",
     )
     s.add_argument(
         "--h-in", type=float, default=None, help="erodible feed: thickness in d (2; heap: 1)"
     )
-    s.add_argument("--u-in", type=float, default=1.0, help="heap feed: speed in sqrt(g d) (1)")
+    s.add_argument("--u-in", type=float, default=None, help="heap feed: speed in sqrt(g d) (1)")
     s.add_argument(
         "--erosion-speed",
         type=float,
-        default=1.0,
-        help="erodible: exchange velocity V_e in sqrt(g d) (1)",
+        default=None,
+        help="erodible, heap: exchange velocity V_e in sqrt(g d) (1)",
     )
     s.add_argument(
         "--exchange",
         choices=("stress", "slope"),
-        default="stress",
+        default=None,
         help="erodible: interface stress ratio, load-weighted (stress) or the "
         "bed slope alone (slope, BCRE) (stress)",
     )
@@ -429,32 +431,90 @@ def _text(summary: dict[str, object]) -> str:
     return "\n".join(lines)
 
 
+CELLS_MAX = 100_000
+"""The most cells of a front run (``--cells``)."""
+SNAPSHOTS_MAX = 10_000
+"""The most stored snapshots of a front run (``--snapshots``)."""
+SPEED_TOLERANCE = 0.25
+"""A rigid run's front speed within this fraction of the travelling wave's is measured;
+further off, the domain or the run was too short for the front to reach the wave."""
+
+# the scenario options, the scenarios that use them and their defaults there
+_SCENARIO_OPTIONS: dict[str, tuple[tuple[str, ...], dict[str, Any]]] = {
+    "h_inf": (("rigid",), {"rigid": 2.0}),
+    "bed": (("erodible",), {"erodible": 5.0}),
+    "trigger": (("erodible",), {"erodible": "feed"}),
+    "h_in": (("erodible", "heap"), {"erodible": 2.0, "heap": 1.0}),
+    "u_in": (("heap",), {"heap": 1.0}),
+    "erosion_speed": (("erodible", "heap"), {"erodible": 1.0, "heap": 1.0}),
+    "exchange": (("erodible",), {"erodible": "stress"}),
+}
+
+
+def scenario_options(args: argparse.Namespace) -> None:
+    """Refuse the scenario options that ``--scenario`` ignores; fill in the others' defaults.
+
+    Also checks the counts (--cells, --snapshots) and --grain-diameter, which only a
+    thickness law uses.
+    """
+    from granflow.cli.checks import check_count, flag
+
+    stray = [
+        flag(k)
+        for k, (used, _) in _SCENARIO_OPTIONS.items()
+        if getattr(args, k) is not None and args.scenario not in used
+    ]
+    if args.scenario == "erodible" and args.trigger == "release" and args.h_in is not None:
+        stray.append("--h-in")
+    if stray:
+        msg = f"{', '.join(stray)} do(es) not apply to --scenario {args.scenario}"
+        if args.scenario == "erodible" and args.trigger == "release":
+            msg += " with --trigger release"
+        raise UsageError(msg + " (it would be ignored)")
+    for k, (_, defaults) in _SCENARIO_OPTIONS.items():
+        if getattr(args, k) is None:
+            setattr(args, k, defaults.get(args.scenario))
+    thickness_given = args.thickness_data is not None or args.theta_1 is not None
+    if args.grain_diameter is not None and not thickness_given:
+        msg = "--grain-diameter evaluates the thickness law only: give one, or drop it"
+        raise UsageError(msg)
+    if args.grain_diameter is None:
+        args.grain_diameter = 5e-4
+    if args.cells is not None:
+        check_count(args.cells, "--cells", 4, CELLS_MAX)
+    check_count(args.snapshots, "--snapshots", 2, SNAPSHOTS_MAX)
+
+
 def run(args: argparse.Namespace) -> int:
     if args.alpha is None:
         args.alpha = 0.0 if args.scenario == "heap" else _ALPHA_DEFAULT
-    if args.h_in is None:
-        args.h_in = 1.0 if args.scenario == "heap" else 2.0
+    if args.scenario == "rigid" and args.ejection == "on":
+        msg = "--ejection on is implemented for --scenario erodible only"
+        raise UsageError(msg)
+    scenario_options(args)
     rheology = rheology_from_args(args)
     opts = SchemeOptions(cfl=args.cfl, order=args.order)
     with TimeProgress(None, f"front {args.scenario}", args.quiet, unit="sqrt(d/g)") as bar:
         # the scheme reports progress(t, t_end) at every stored snapshot
         common = {"options": opts, "n_snapshots": args.snapshots, "progress": bar}
         if args.scenario == "rigid":
-            if args.ejection == "on":
-                msg = "ejection=on is implemented for --scenario erodible only"
-                raise ValueError(msg)
             ejection_from_args(args)  # refuses three-layer options without ejection
             length = 200.0 if args.length is None else args.length
             cells = int(2 * length) if args.cells is None else args.cells
-            result = rigid_front(
-                rheology,
-                alpha_deg=args.alpha,
-                h_inf=args.h_inf,
-                length=length,
-                cells=cells,
-                t_end=args.t_end,
-                **common,
-            )
+            try:
+                result = rigid_front(
+                    rheology,
+                    alpha_deg=args.alpha,
+                    h_inf=args.h_inf,
+                    length=length,
+                    cells=cells,
+                    t_end=args.t_end,
+                    **common,
+                )
+            except ValueError as exc:
+                if "there is no front" not in str(exc):
+                    raise
+                return _no_front(args, length, cells, str(exc))
         elif args.scenario == "heap":
             length = 150.0 if args.length is None else args.length
             cells = int(2 * length) if args.cells is None else args.cells
@@ -496,6 +556,53 @@ def run(args: argparse.Namespace) -> int:
     return _report(args, result)
 
 
+def _no_front(args: argparse.Namespace, length: float, cells: int, why: str) -> int:
+    """The run computed but no front formed in the domain: status failed, exit 1."""
+    message = (
+        f"{why}: the domain (--length {length:g} d, --cells {cells}) is too short or too "
+        "coarse for a front to form; lengthen --length or refine --cells"
+    )
+    if args.json:
+        out = {
+            "status": "failed",
+            "status_code": 1,
+            "message": message,
+            "scenario": "rigid",
+            "length": echo(length),
+            "cells": cells,
+            "units": {"length": FRONT_LENGTH},
+        }
+        emit_json(out, args.pretty)
+    print(f"granflow: computation failed: {message}", file=sys.stderr)
+    return 1
+
+
+def speed_check(summary: dict[str, Any]) -> dict[str, Any] | None:
+    """Rigid runs: is the front speed the travelling wave's (within SPEED_TOLERANCE)?
+
+    Returns the ``domain`` block (status "ok" or "too_short", message, the ratio), or
+    None when there is no wave or no front speed to compare.
+    """
+    c, v = summary.get("wave_speed"), summary.get("front_speed")
+    if not (isinstance(c, float) and isinstance(v, float) and c > 0):
+        return None
+    ratio = v / c
+    if abs(ratio - 1.0) <= SPEED_TOLERANCE:
+        status = "ok"
+        message = (
+            f"front speed {v:.4g} within {SPEED_TOLERANCE:.0%} of the travelling wave's {c:.4g}"
+        )
+    else:
+        status = "too_short"
+        message = (
+            f"front speed {v:.4g} is {ratio:.0%} of the travelling wave's {c:.4g}: the domain "
+            f"(length {summary.get('length', 0):.4g} d) or the run (t_end "
+            f"{summary.get('t_end', 0):.4g}) is too short for the front to reach the wave; "
+            "lengthen --length or --t-end"
+        )
+    return {"status": status, "message": message, "front_to_wave_speed": ratio}
+
+
 def named_status(summary: dict[str, Any]) -> dict[str, Any]:
     """``status`` and ``measure_status`` as words, the integers kept as ``*_code``."""
     return front_statuses(summary)
@@ -534,8 +641,15 @@ def _report(args: argparse.Namespace, result: ScenarioResult) -> int:
             summary["plot"] = str(save_front_figure(result, args.plot))
         if args.animate:
             summary["animation"] = str(animate_front(result.run, args.animate))
+    domain = speed_check(summary) if args.scenario == "rigid" else None
+    if domain is not None:
+        summary["domain"] = domain
+        summary["units"]["domain"] = {"front_to_wave_speed": DIMENSIONLESS}
     if args.json:
         emit_json(summary, args.pretty)
     elif not args.quiet:
         print(_text(summary))
+    if domain is not None and domain["status"] != "ok" and result.status == 0:
+        print(f"granflow: result flagged: {domain['message']}", file=sys.stderr)
+        return 1
     return 0 if result.status == 0 else 1

@@ -18,6 +18,7 @@ import sys
 import numpy as np
 
 from core_grain.params import J_SEED, GrainParams
+from granflow.cli import UsageError
 from granflow.cli.output import (
     DIMENSIONLESS,
     GRAIN_LENGTH,
@@ -117,9 +118,10 @@ def transitions_json(t, args) -> dict:  # type: ignore[no-untyped-def]
 
 
 def _cmd_transitions(args) -> int:
-    from core_grain.transition_points import transitions
+    from core_grain.transition_points import check_spacing, transitions
 
     p = _params(args)
+    check_spacing(p.lam)
     with busy("transitions", args.quiet):  # no progress hook: elapsed time
         t = transitions(p, tol_mu=args.tol, n_grains_inf=args.n_grains_inf)
     out = transitions_json(t, args)
@@ -212,7 +214,8 @@ def _cmd_simulate(args) -> int:
     from core_grain.orbits import push_state
 
     p = GrainParams(mu=args.mu, e=args.e, f=args.f, j=args.j, lam=args.lam)
-    x0, y0, vx0, vy0 = push_state(p, args.push)
+    check_simulate(args)
+    x0, y0, vx0, vy0 = push_state(p, 1.0 if args.push is None else args.push)
     x0 = args.x0 if args.x0 is not None else x0
     y0 = args.y0 if args.y0 is not None else y0
     vx0 = args.vx0 if args.vx0 is not None else vx0
@@ -270,6 +273,39 @@ def _cmd_simulate(args) -> int:
         if args.plot:
             print(f"wrote {args.plot}", file=sys.stderr)
     return 0 if tr.success else 1
+
+
+T_END_MAX = 1e6
+"""The longest ``grain simulate`` run (sqrt(m/(P d)) units)."""
+POSITION_MAX = 1e6
+"""The largest |x0|, |y0| of ``grain simulate`` (d)."""
+SPEED_MAX = 1e4
+"""The largest push, |vx0|, |vy0| and |omega0| of ``grain simulate`` (grain units)."""
+
+
+def check_simulate(args: argparse.Namespace) -> None:
+    """``grain simulate`` option checks: the duration, the push and the initial state.
+
+    Each is finite (main's checks) and bounded; --push is refused when --x0, --y0,
+    --vx0 and --vy0 are all given (it would be ignored).
+    """
+    from granflow.cli.checks import check_positive
+
+    check_positive(args.t_end, "--t-end", T_END_MAX)
+    if args.push is not None and not 0.0 <= args.push <= SPEED_MAX:
+        msg = f"--push={args.push!r} is out of range: --push must lie in [0, {SPEED_MAX:g}]"
+        raise UsageError(msg)
+    bounds = {"x0": POSITION_MAX, "y0": POSITION_MAX, "vx0": SPEED_MAX, "vy0": SPEED_MAX,
+              "omega0": SPEED_MAX}  # fmt: skip
+    for k, hi in bounds.items():
+        v = getattr(args, k)
+        if v is not None and not abs(v) <= hi:
+            msg = f"--{k}={v!r} is out of range: --{k} must lie in [-{hi:g}, {hi:g}]"
+            raise UsageError(msg)
+    overrides = [getattr(args, k) for k in ("x0", "y0", "vx0", "vy0")]
+    if all(v is not None for v in overrides) and args.push is not None:
+        msg = "--push is ignored when --x0, --y0, --vx0 and --vy0 are all given: drop it"
+        raise UsageError(msg)
 
 
 def _write_trajectory(path, t, x, y, modes, v, defined) -> None:
@@ -352,7 +388,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument(
         "--push",
         type=float,
-        default=1.0,
+        default=None,
         help="initial speed from the hollow, tangent to the next grain (default 1)",
     )
     for k in ("x0", "y0", "vx0", "vy0"):

@@ -62,13 +62,15 @@ def rheology_json(rep, args) -> dict[str, Any]:  # type: ignore[no-untyped-def]
     return out
 
 
-def _add_grain(p: argparse.ArgumentParser) -> None:
+def _add_grain(p: argparse.ArgumentParser, lam: bool = True) -> None:
+    """--e, --f, --j and (unless the command sweeps the spacing itself) --lam."""
     p.add_argument("--e", type=float, default=0.0, help="restitution, in [0, 1] (default 0)")
     p.add_argument("--f", type=float, default=0.0, help="contact friction, >= 0 (default 0)")
     p.add_argument(
         "--j", type=float, default=J_SEED, help="moment of inertia / (m d^2) (default 1/20)"
     )
-    p.add_argument("--lam", type=float, default=1.0, help="line spacing / d, in [1, 2)")
+    if lam:
+        p.add_argument("--lam", type=float, default=1.0, help="line spacing / d, in [1, 2)")
 
 
 def _add_out(p: argparse.ArgumentParser, csv_help: str | None) -> None:
@@ -98,6 +100,9 @@ def _floats(text: str, name: str) -> list[float]:
 
 def _cmd_rheology(args) -> int:
     from continuum.laws.from_grain import exponential_law_from_grain
+    from core_grain.transition_points import check_spacing
+
+    check_spacing(args.lam)
 
     with busy("steady curve and fit", args.quiet):
         law, rep = exponential_law_from_grain(
@@ -221,6 +226,29 @@ def friction_json(curve: Any, runs: Any, coll: Any, args: argparse.Namespace) ->
     }
 
 
+def check_friction(args: argparse.Namespace, mus: list[float], pushes: list[float]) -> None:
+    """``grain friction`` option checks, before anything is computed.
+
+    Every --mus in [0, 10], every --pushes > 0, --t-end in (0, 1e5], --dt in (0, --t-end],
+    --tol > 0, --lam a spacing the transitions can be searched at.
+    """
+    from core_grain.transition_points import check_spacing
+    from granflow.cli.checks import check_positive
+
+    bad = [m for m in mus if not 0.0 <= m <= 10.0]
+    if bad:
+        msg = f"--mus={args.mus!r}: mu={bad[0]:g} is out of range: each mu must lie in [0, 10]"
+        raise UsageError(msg)
+    bad = [v for v in pushes if not v > 0.0]
+    if bad:
+        msg = f"--pushes={args.pushes!r}: push={bad[0]:g} is out of range: each must be > 0"
+        raise UsageError(msg)
+    check_positive(args.t_end, "--t-end", 1e5)
+    check_positive(args.dt, "--dt", args.t_end)
+    check_positive(args.tol, "--tol")
+    check_spacing(args.lam)
+
+
 def _cmd_friction(args: argparse.Namespace) -> int:
     """``granflow grain friction``: the seed's fig. 4a, and do the transients collapse?
 
@@ -232,6 +260,7 @@ def _cmd_friction(args: argparse.Namespace) -> int:
 
     mus = _floats(args.mus, "--mus")
     pushes = _floats(args.pushes, "--pushes")
+    check_friction(args, mus, pushes)
     curve = friction_steady_curve(args)
     runs = friction_transients(args, mus, pushes)
     coll = collapse(runs, curve, tol=args.tol)
@@ -491,8 +520,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog="Example:\n  granflow grain spacing --lams 1:1.9:10 --csv s.csv --plot fig6a.png\n",
         formatter_class=fmt,
     )
-    _add_grain(s)
-    s.add_argument("--lams", default="1:1.9:10", help="START:STOP:COUNT in [1, 2)")
+    _add_grain(s, lam=False)  # the spacings are --lams
+    s.add_argument("--lams", default="1:1.9:10", help="START:STOP:COUNT in [1, 1.99]")
     s.add_argument("--tol", type=float, default=1e-6, help="bisection tolerance on mu_d")
     _add_out(s, "CSV: lam,mu_s,mu_d,ratio,status")
     s.set_defaults(func=_cmd_spacing)

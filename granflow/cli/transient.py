@@ -37,6 +37,8 @@ from continuum.flows.transient import (
 from continuum.laws.thickness import bind_thickness, law_at_thickness
 from continuum.material import Material
 from granflow.cli import UsageError
+from granflow.cli.checks import check_count
+from granflow.cli.flows import check_thick
 from granflow.cli.options import (
     add_law_options,
     add_material_options,
@@ -50,6 +52,8 @@ from granflow.cli.options import (
 from granflow.cli.output import DIMENSIONLESS, echo, emit_json
 from granflow.progress import TimeProgress
 
+CELLS_MAX = 100_000
+"""The most finite volumes of a transient run (``--cells``)."""
 _COLUMNS = ("t", "alpha_deg", "state", "z", "z_over_d", "u", "u_over_sqrt_gd")
 
 
@@ -284,9 +288,8 @@ def run_incline_transient(args: argparse.Namespace) -> int:
     if args.ramp_to is not None:
         alpha = SlopeRamp(args.alpha, args.ramp_to, args.ramp_time)
         t_end = args.ramp_time if t_end is None else t_end
-    if not isinstance(args.cells, int) or args.cells < 2:
-        msg = f"--cells={args.cells} is out of range: it must be an integer >= 2"
-        raise UsageError(msg)
+    check_count(args.cells, "--cells", 2, CELLS_MAX)
+    check_thick(args.h, "--h", material.d, "layer")
     z = (np.arange(args.cells) + 0.5) * args.h / args.cells
     u0 = None
     if args.from_alpha is not None:
@@ -333,9 +336,8 @@ def run_shear_transient(args: argparse.Namespace) -> int:
     material = material_from_args(args)
     law = law_from_args(args)
     opts = _options(args)
-    if not isinstance(args.cells, int) or args.cells < 2:
-        msg = f"--cells={args.cells} is out of range: it must be an integer >= 2"
-        raise UsageError(msg)
+    check_count(args.cells, "--cells", 2, CELLS_MAX)
+    check_thick(args.gap, "--gap", material.d, "gap")
     z = (np.arange(args.cells) + 0.5) * args.gap / args.cells
     stream = _CsvStream(args.csv, z, material)
     bar = TimeProgress(args.t_end, "shear-transient", args.quiet)

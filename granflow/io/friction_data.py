@@ -250,9 +250,8 @@ def load_friction_data(path: str | Path) -> FrictionData:
     except ValueError as exc:  # a value out of range: name the file and its line
         msg = str(exc)
         k = re.search(r"at point (\d+)", msg)
-        if k is not None:
-            msg = msg.replace(k.group(0), f"on line {rows[1 + int(k.group(1))][0]}")
-        raise ValueError(f"{where}: {msg}") from None
+        line = f", line {rows[1 + int(k.group(1))][0]}" if k is not None else ""
+        raise ValueError(f"{where}{line}: {msg}") from None
 
 
 def write_friction_data(path: str | Path, data: FrictionData, comments: Sequence[str] = ()) -> None:

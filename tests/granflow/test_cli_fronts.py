@@ -52,8 +52,11 @@ _SHORT = ["front", "--scenario", "rigid", "--length", "40", "--cells", "40", "--
 
 
 def _front_json(capsys, *extra):
-    assert main([*_SHORT, "--snapshots", "5", "--json", "--quiet", *extra]) == 0
-    return capsys.readouterr().out
+    # a short run of a slow law is flagged too_short (exit 1); its JSON is printed all the same
+    code = main([*_SHORT, "--snapshots", "5", "--json", "--quiet", *extra])
+    out = capsys.readouterr().out
+    assert code == 0 or (code == 1 and json.loads(out)["domain"]["status"] == "too_short")
+    return out
 
 
 def test_default_law_is_the_transitions_of_the_grain(capsys):

@@ -47,7 +47,8 @@ DOC = REPO / "docs" / "cli.md"
 def _sweep_status(tmp: Path) -> list[str]:
     argv = ["sweep", *sweep_argv(tmp)]
     assert _run([*argv, "--quiet"], tmp) == ""  # a finished sweep to count
-    return [*argv, "--status"]
+    k = argv.index("--workers")  # --status computes nothing: --workers is refused there
+    return [*argv[:k], *argv[k + 2 :], "--status"]
 
 
 # The leaf commands, and the modes of a leaf with an object of their own in docs/cli.md.
