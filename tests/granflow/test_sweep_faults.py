@@ -130,7 +130,7 @@ def fault_binary(out: Path) -> str:
 
 
 def fault_out_of_grid(out: Path) -> str:
-    path, rec = _record(out, 0)
+    _, rec = _record(out, 0)
     (out / "points" / "00000099.json").write_text(json.dumps({**rec, "index": 99}))
     return "not the record of a point of this sweep"
 
@@ -153,7 +153,8 @@ FAULTS = [
 def test_a_bad_record_is_named_moved_aside_and_recomputed(fault, done, reference):
     why = fault(done)
     status = SweepStore(done, SPEC, resume=True, readonly=True).scan()[1]
-    assert len(status) == 1 and why in status[0][1]  # reading names it, touches nothing
+    assert len(status) == 1  # reading names it, and touches nothing
+    assert why in status[0][1]
     first = run_sweep(SPEC, done, workers=0, resume=True)
     assert first.status == "complete"  # the first resume already is: no second needed
     assert len(first.rejected) == 1
