@@ -230,7 +230,7 @@ def check_friction(args: argparse.Namespace, mus: list[float], pushes: list[floa
     """``grain friction`` option checks, before anything is computed.
 
     Every --mus in [0, 10], every --pushes > 0, --t-end in (0, 1e5], --dt in (0, --t-end],
-    --tol > 0, --lam a spacing the transitions can be searched at.
+    --tol in (0, 1], --lam a spacing the transitions can be searched at.
     """
     from core_grain.transition_points import check_spacing
     from granflow.cli.checks import check_positive
@@ -245,7 +245,7 @@ def check_friction(args: argparse.Namespace, mus: list[float], pushes: list[floa
         raise UsageError(msg)
     check_positive(args.t_end, "--t-end", 1e5)
     check_positive(args.dt, "--dt", args.t_end)
-    check_positive(args.tol, "--tol")
+    check_positive(args.tol, "--tol", 1.0)  # a tolerance on mu_I: beyond 1 all collapses
     check_spacing(args.lam)
 
 
