@@ -130,14 +130,29 @@ def build_result(
     )
 
 
-def next_dt(dt: float, iterations: int, du: float, u_ref: float, opts: TransientOptions) -> float:
-    """Grow dt when Newton is easy and the profile changes little; shrink otherwise.
+NEWTON_GROW = 10
+"""At most this many Newton iterations in a step: the next dt may grow by dt_growth."""
+NEWTON_HOLD = 16
+"""At most this many (and more than NEWTON_GROW): dt is held; more: it shrinks by 0.7."""
 
-    The factor on dt is dt_growth after at most 8 FiPy assemblies, 1 after 9-12 and 0.7
-    after more; then at most 0.9 du_rel u_ref / du (but not below 0.2), so that the
-    largest change du (m/s) of the next step stays near du_rel times u_ref (m/s).
+
+def next_dt(dt: float, iterations: int, du: float, u_ref: float, opts: TransientOptions) -> float:
+    """The step controller: grow dt when Newton is easy and the profile changes little.
+
+    The factor on dt is dt_growth after at most NEWTON_GROW Newton iterations, 1 after at
+    most NEWTON_HOLD and 0.7 after more; then at most 0.9 du_rel u_ref / du (but not below
+    0.2), so that the largest change du (m/s) of the next step stays near du_rel times
+    u_ref (m/s): the accuracy control of the transient.
+
+    The thresholds count exact-Newton iterations. Their number grows only as the log of
+    dt (a face that leaves the creeping branch gains a factor ~1.5 in I per iteration,
+    whatever the Jacobian), so long steps are cheaper per unit time: the controller lets
+    du_rel, not Newton, set dt wherever Newton converges.
     """
-    factor = opts.dt_growth if iterations <= 8 else (1.0 if iterations <= 12 else 0.7)
+    if iterations <= NEWTON_GROW:
+        factor = opts.dt_growth
+    else:
+        factor = 1.0 if iterations <= NEWTON_HOLD else 0.7
     if du > 0.0:
         factor = min(factor, max(0.2, 0.9 * opts.du_rel * u_ref / du))
     return dt * factor
@@ -161,16 +176,18 @@ def advance(
     """One implicit (backward Euler) step of ``col`` from its current profile.
 
     The Newton guess extrapolates the last accepted step linearly (``last_rate``, m/s^2).
-    On failure the profile is restored. Returns (ok, Newton iterations, residual, FiPy
-    assemblies, the profile before the step).
+    On failure the profile is restored. Returns (ok, Newton iterations, residual, linear
+    solves, the profile before the step).
     """
     u_prev = col.x.copy()
     col.x_old = u_prev
     guess = None if last_rate is None else u_prev + dt * last_rate
-    ok, nit, nres, nasm = col.step(dt, force_scale, opts.newton_rtol, opts.max_newton, guess=guess)
+    ok, nit, nres, nsolve = col.step(
+        dt, force_scale, opts.newton_rtol, opts.max_newton, guess=guess
+    )
     if not ok:
         col.x = u_prev
-    return ok, nit, nres, nasm, u_prev
+    return ok, nit, nres, nsolve, u_prev
 
 
 def step_balance(
@@ -192,7 +209,7 @@ Outcome = tuple[str, str]
 @dataclass(frozen=True)
 class ImplicitStep:
     """A tried implicit step: its size dt (s), force scale (N/m^3), whether Newton
-    converged, its iterations, final residual (over the force scale) and FiPy assemblies,
+    converged, its iterations, final residual (over the force scale) and linear solves,
     and the profile u_prev (m/s) it started from."""
 
     accepted: bool
@@ -200,7 +217,7 @@ class ImplicitStep:
     force_scale: float
     iterations: int
     residual: float
-    assemblies: int
+    solves: int
     u_prev: FloatArray
 
 
@@ -208,7 +225,7 @@ class ImplicitStep:
 class TransientRun:
     """The state a transient run carries from step to step, and the bookkeeping the
     drivers share: time t (s), the next trial step dt (s), the rate of the last accepted
-    step (m/s^2, the Newton guess extrapolates it) and the Newton and FiPy counters.
+    step (m/s^2, the Newton guess extrapolates it) and the Newton and linear-solve counters.
 
     ``t0`` is the inertial time (s) that scales dt_initial and the smallest dt,
     ``u_scale`` the velocity scale (m/s) of the change-per-step control (next_dt).
@@ -251,10 +268,12 @@ class TransientRun:
 
     def implicit_step(self, dt: float, force_scale: float) -> ImplicitStep:
         """Try one backward-Euler step of dt (s) from the current profile (see advance)."""
-        ok, nit, nres, nasm, u_prev = advance(self.col, dt, force_scale, self.last_rate, self.opts)
+        ok, nit, nres, nsolve, u_prev = advance(
+            self.col, dt, force_scale, self.last_rate, self.opts
+        )
         self.n_newton += nit
-        self.n_fipy += nasm
-        return ImplicitStep(ok, dt, force_scale, nit, nres, nasm, u_prev)
+        self.n_fipy += nsolve
+        return ImplicitStep(ok, dt, force_scale, nit, nres, nsolve, u_prev)
 
     def reject(self, step: ImplicitStep) -> Outcome | None:
         """After a failed Newton solve: retry with dt / 4, or end 'failed' below 1e-9 t0."""
@@ -279,7 +298,7 @@ class TransientRun:
                               sres, float(u_new[-1]), float(np.mean(u_new)), basal, driving,
                               mom))  # fmt: skip
         u_ref = max(float(np.max(np.abs(u_new))), 0.01 * self.u_scale)
-        self.dt = next_dt(step.dt, step.assemblies, du, u_ref, self.opts)
+        self.dt = next_dt(step.dt, step.iterations, du, u_ref, self.opts)
         return u_new, sres
 
     def interrupt(self, alpha_deg: float, state: str) -> Outcome:

@@ -192,8 +192,9 @@ class TransientResult:
     events : tuple of TransitionEvent
         Starts and arrests of the layer.
     n_steps, n_newton, n_fipy_solves : int
-        Accepted time steps, Newton iterations, and FiPy assemblies + solves (Newton
-        iterations minus the chord steps that reuse the last factorisation).
+        Accepted time steps, Newton iterations, and linear solves of FiPy's Newton
+        system (one per Newton iteration; FiPy assembles it itself only at the column's
+        construction, see continuum.flows.column.FiPyStencil).
     wall_time : float
         Seconds spent in the solver.
     thresholds : dict

@@ -63,6 +63,42 @@ def test_startup_reaches_closed_form_profile(pressure):
     assert np.all(np.isfinite(r.u))
 
 
+# The 50-cell start-up (EXP, 25 deg, modified pressure) of the previous implementation
+# (Newton with chord steps, FiPy assembling every iteration, revision fc2492c): the surface
+# velocity, the mean velocity (m/s) and the L2 error against the closed form.
+PREVIOUS_50 = {
+    "u_top": 0.8891339468849465,
+    "u_mean": 0.5230437596495879,
+    "l2": 6.464511553837459e-05,
+}
+
+
+def test_startup_equals_previous_implementation():
+    """Both end on the same discrete steady state, to the steady tolerance: the final
+    profiles agree to ~1e-9 relative (steady_rtol 1e-9), the L2 error to 1e-6 relative."""
+    r = solve_incline_transient(M, EXP, alpha_deg=25.0, h=H, n_cells=50)
+    assert r.status == "steady", r.message
+    assert float(r.u_final[-1]) == pytest.approx(PREVIOUS_50["u_top"], rel=1e-8)
+    assert float(np.mean(r.u_final)) == pytest.approx(PREVIOUS_50["u_mean"], rel=1e-8)
+    assert _l2_rel(r.u_final, _closed(r, EXP, 25.0, H)) == pytest.approx(
+        PREVIOUS_50["l2"], rel=1e-6
+    )
+    assert np.max(r.history.momentum_imbalance) < 1e-10 * np.max(r.history.driving)
+
+
+def test_startup_newton_iterations_per_step_are_few():
+    """Exact Newton on the start-up: a few iterations a step, fewer than the chord Newton
+    (907 over 80 steps at 200 cells). The worst steps are those where the sheared layer
+    grows into the creeping plug; once the whole layer flows Newton converges
+    quadratically (at most 4 iterations) and one linear solve is one iteration."""
+    r = solve_incline_transient(M, EXP, alpha_deg=25.0, h=H, n_cells=50)
+    nit = r.history.newton_iterations
+    assert r.n_fipy_solves == r.n_newton == int(np.sum(nit))
+    assert np.median(nit) <= 6
+    assert np.max(nit) <= 16
+    assert np.all(nit[-20:] <= 4)
+
+
 def test_convergence_order_fast():
     """L2 error against the closed form at 25, 50, 100 cells: second order."""
     cells = np.array([25, 50, 100])

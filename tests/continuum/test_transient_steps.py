@@ -14,7 +14,7 @@ import pytest
 import continuum.flows.transient as transient
 from continuum.flows import incline_transient, shear_transient
 from continuum.flows import transient_types as types
-from continuum.flows.column import MomentumColumn, chord_pays, newton_converged
+from continuum.flows.column import FiPyStencil, MomentumColumn, newton_converged
 from continuum.flows.incline_transient import (
     has_arrested,
     incline_forcing,
@@ -23,6 +23,8 @@ from continuum.flows.incline_transient import (
 )
 from continuum.flows.shear_transient import shear_pressure_faces, shear_state
 from continuum.flows.stepping import (
+    NEWTON_GROW,
+    NEWTON_HOLD,
     ImplicitStep,
     Recorder,
     TransientRun,
@@ -142,15 +144,31 @@ def test_shear_state_threshold():
 
 def test_next_dt_rule():
     opts = TransientOptions(dt_growth=1.5, du_rel=0.1)
-    # easy Newton (<= 8 assemblies), no change of u: grow by dt_growth
-    assert next_dt(2.0, 8, 0.0, 1.0, opts) == 3.0
-    assert next_dt(2.0, 12, 0.0, 1.0, opts) == 2.0  # 9-12: hold
-    assert next_dt(2.0, 13, 0.0, 1.0, opts) == pytest.approx(1.4, rel=1e-15)  # more: shrink
+    # easy Newton (<= NEWTON_GROW iterations), no change of u: grow by dt_growth
+    assert next_dt(2.0, NEWTON_GROW, 0.0, 1.0, opts) == 3.0
+    assert next_dt(2.0, NEWTON_GROW + 1, 0.0, 1.0, opts) == 2.0  # up to NEWTON_HOLD: hold
+    assert next_dt(2.0, NEWTON_HOLD, 0.0, 1.0, opts) == 2.0
+    more = next_dt(2.0, NEWTON_HOLD + 1, 0.0, 1.0, opts)
+    assert more == pytest.approx(1.4, rel=1e-15)  # more: shrink
     # a large change du caps the factor at 0.9 du_rel u_ref / du, floored at 0.2
     assert next_dt(2.0, 3, 0.18, 1.0, opts) == pytest.approx(1.0, rel=1e-15)
     assert next_dt(2.0, 3, 10.0, 1.0, opts) == pytest.approx(0.4, rel=1e-15)
     # a small change does not lift the Newton-effort factor
-    assert next_dt(2.0, 13, 1e-6, 1.0, opts) == pytest.approx(1.4, rel=1e-15)
+    assert next_dt(2.0, NEWTON_HOLD + 1, 1e-6, 1.0, opts) == pytest.approx(1.4, rel=1e-15)
+
+
+@pytest.mark.parametrize("iterations", [0, 1, 3, 10, 11, 16, 17, 25])
+@pytest.mark.parametrize("du", [0.0, 1e-9, 0.01, 0.1, 1.0, 1e3])
+def test_step_controller_bounds(iterations, du):
+    """Whatever Newton did and however much u changed, dt changes by a factor in
+    [0.2, dt_growth], and never grows after more than NEWTON_GROW iterations."""
+    opts = TransientOptions(dt_growth=1.6, du_rel=0.1)
+    factor = next_dt(1.0, iterations, du, 1.0, opts)
+    assert 0.2 <= factor <= 1.6
+    if iterations > NEWTON_GROW:
+        assert factor <= 1.0
+    if du > 0.0:
+        assert factor <= max(0.2, 0.9 * 0.1 / du) * (1 + 1e-15)
 
 
 def test_capped_dt_lands_on_t_stop_and_respects_dt_max():
@@ -282,17 +300,102 @@ def test_one_implicit_step_solves_the_balance():
     assert np.all(col.x > 0.0)  # 30 deg is above the law's mu_s: the layer accelerates
 
 
-def test_chord_and_convergence_rules():
-    assert chord_pays(0.05, 1.0, chord=False)  # tenfold gain after an assembly
-    assert not chord_pays(0.2, 1.0, chord=False)
-    assert chord_pays(0.2, 1.0, chord=True)  # threefold is enough after a chord step
-    assert not chord_pays(0.5, 1.0, chord=True)
+def test_convergence_rules():
     x = np.ones(3)
     assert newton_converged(1e-10, np.ones(3), x, 1e-10)
     assert not newton_converged(1e-9, np.full(3, 1e-3), x, 1e-10)
     # an increment at round-off accepts a residual up to 1e3 rtol, not more
     assert newton_converged(1e-8, np.full(3, 1e-15), x, 1e-10)
     assert not newton_converged(1e-6, np.full(3, 1e-15), x, 1e-10)
+
+
+# ----------------------------------------------------------------------------- Newton system
+
+
+def _flowing(col: MomentumColumn) -> np.ndarray:
+    """A sheared profile (m/s), I ~ 0.1 at the base: the law's flowing branch."""
+    gamma = 0.1 / (M.d * math.sqrt(M.rho_p / float(col.p_faces[0])))
+    return gamma * col.z_cells * (1.0 - 0.3 * col.z_cells / H)
+
+
+def _dense(bands: np.ndarray) -> np.ndarray:
+    """A (3, n) solve_banded((1, 1), ...) matrix as a dense one."""
+    return np.diag(bands[1]) + np.diag(bands[0, 1:], 1) + np.diag(bands[2, :-1], -1)
+
+
+@pytest.mark.parametrize("top", ["traction", "velocity"])
+def test_stencil_rebuilds_fipy_assembly(top):
+    """For new coefficients the stencil gives FiPy's own assembled matrix and
+    right-hand side, to round-off."""
+    col = _column(9, top=top)
+    st = col.stencil
+    assert isinstance(st, FiPyStencil)
+    rng = np.random.default_rng(7)
+    d, m, s = rng.uniform(1e-3, 1e3, col.n + 1), 3.0e5, rng.normal(size=col.n)
+    col.coeff.setValue(d)
+    col.mass.setValue(m)
+    col.rhs.setValue(s)
+    col.eq.solve(var=col.delta)
+    a = col.eq.matrix.matrix.toarray()
+    bands = st.banded(d, m)
+    np.testing.assert_allclose(_dense(bands), a, rtol=0.0, atol=1e-13 * np.max(np.abs(a)))
+    np.testing.assert_allclose(st.rhs(s), np.asarray(col.eq.RHSvector), rtol=1e-14, atol=0.0)
+
+
+@pytest.mark.parametrize("top", ["traction", "velocity"])
+def test_jacobian_is_exact(top):
+    """The Newton matrix is dR/du: central differences of the NumPy residual agree to
+    the differencing error, on the flowing branch (I ~ 0.1), across the regularisation
+    (I ~ 10 i_reg) and in the creeping branch (I ~ 0.01 i_reg)."""
+    col = _column(8, top=top)
+    if top == "velocity":
+        col.top_value = 0.02
+    dt = 1e-3
+    for u in (_flowing(col), 1e-4 * _flowing(col), 1e-7 * _flowing(col)):
+        col.x_old = 0.9 * u
+        fd = np.empty((col.n, col.n))
+        for j in range(col.n):
+            h = 1e-6 * max(abs(u[j]), 1e-12)
+            e = np.zeros(col.n)
+            e[j] = h
+            fd[:, j] = (col.residual(u + e, col.x_old, dt) - col.residual(u - e, col.x_old, dt)) / (
+                2 * h
+            )
+        jac = _dense(col.jacobian(u, dt))
+        np.testing.assert_allclose(jac, fd, rtol=0.0, atol=1e-7 * np.max(np.abs(fd)))
+
+
+def test_stencil_newton_direction_equals_fipy_solve():
+    """The banded solve of the stencil gives FiPy's own Newton increment
+    (assembly='fipy': FiPy assembles and solves at every iteration)."""
+    fast = _column(12)
+    ref = MomentumColumn(12, H, M.rho, top="traction", assembly="fipy")
+    ref.set_forcing(JOP, fast.p_faces, fast.body, fast.top_value, M.d, M.rho_p, 1.0, 1e-6)
+    assert ref.stencil is None
+    u = _flowing(fast)
+    fast.x_old = ref.x_old = 0.95 * u
+    r = fast.residual(u, fast.x_old, 1e-3)
+    d_fast, d_ref = fast.newton_direction(u, r, 1e-3), ref.newton_direction(u, r, 1e-3)
+    np.testing.assert_allclose(d_fast, d_ref, rtol=1e-12, atol=1e-14 * np.max(np.abs(d_ref)))
+    with pytest.raises(ValueError, match="assembly"):
+        MomentumColumn(4, H, M.rho, top="traction", assembly="dense")
+
+
+def test_newton_converges_quadratically_near_the_solution():
+    """From a flowing profile perturbed by 1 %, exact Newton reaches 1e-10 in at most 4
+    iterations (the chord Newton took 6 to 10 from such starts)."""
+    col = _column(40)
+    u = _flowing(col)
+    col.x_old = u.copy()
+    dt = 1e-2
+    assert col.step(dt, col.body, 1e-12, 25)[0]
+    exact = col.x.copy()
+    col.x = exact.copy()
+    ok, nit, res, nsolve = col.step(dt, col.body, 1e-10, 25, guess=exact * 1.01)
+    assert ok
+    assert res <= 1e-10
+    assert nit <= 4
+    assert nsolve == nit
 
 
 # ----------------------------------------------------------------------------- facade
