@@ -356,7 +356,9 @@ class MomentumColumn:
         direction (the Jacobian is symmetric positive definite), so a root of phi' in
         (0, 1] (safeguarded secant, cheap NumPy residuals) always lowers E: this
         globalises Newton where the steep regularised sign function near gamma = 0
-        makes residual-norm backtracking stall.
+        makes residual-norm backtracking stall. If E still falls steeply at the full
+        step (phi'(1) < -0.1 |phi'(0)|), the bracket is expanded 4 times at a time up to
+        _MAX_EXPAND steps.
         """
         g0 = float(np.dot(r, step))
         full = x + step

@@ -34,7 +34,8 @@ Where things are
   the static/flowing state of the layer (thresholds mu_s(h) and mu_d(h): hysteresis);
 * :mod:`continuum.flows.shear_transient`: the plane-shear driver;
 * :mod:`continuum.flows.column`: the implicit momentum column (FiPy mesh, constitutive
-  law at the faces, residual, Newton and chord steps, line search, regularisation);
+  law at the faces, residual, exact Newton on FiPy's probed stencil, line search,
+  regularisation);
 * :mod:`continuum.flows.stepping`: the implicit step, the time-step rule, the recorder
   of diagnostics and snapshots, the result;
 * :mod:`continuum.flows.transient_types`: options, results, status words, SlopeRamp.

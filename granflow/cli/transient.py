@@ -249,7 +249,7 @@ def _report(result: TransientResult, summary: dict[str, Any], args: argparse.Nam
     elif not args.quiet:
         print(f"status: {result.status} ({result.message})")
         print(f"steps: {result.n_steps}, Newton iterations: {result.n_newton} "
-              f"({result.n_fipy_solves} FiPy solves), "
+              f"({result.n_fipy_solves} linear solves), "
               f"wall time {result.wall_time:.3g} s")  # fmt: skip
         for e in result.events:
             print(f"{e.kind} at t = {e.t:.6g} s, alpha = {e.alpha_deg:.4g} deg")
