@@ -32,6 +32,49 @@ COMMAND_MODULES: tuple[str, ...] = (
 )
 
 
+# Each top-level command: the modules that register it, in order, and its one-line help.
+# `main` imports only the modules of the command it runs, and `granflow --help` and
+# `--version` import none (the heavy ones pull in scipy.stats, FiPy, numba, matplotlib);
+# tests/granflow/test_cli_startup.py checks this table against the full parser.
+COMMANDS: dict[str, tuple[tuple[str, ...], str]] = {
+    "grain": (
+        ("granflow.cli.grain", "granflow.cli.grain_rheology"),
+        "the single grain on a bumpy line (seed figs. 1-3)",
+    ),
+    "fit": (("granflow.cli.fit",), "fit mu(I) (eq. 6 or Jop et al.) to CSV data; seed fig. 5a"),
+    "incline": (
+        ("granflow.cli.flows",),
+        "steady flow down a rough incline: u(z), I, flux, Froude, state",
+    ),
+    "hstop": (
+        ("granflow.cli.flows",),
+        "h_start(alpha), h_stop(alpha) and the flow rule Fr vs h/h_stop",
+    ),
+    "shear": (
+        ("granflow.cli.flows",),
+        "steady plane shear between rough walls (with or without gravity)",
+    ),
+    "front": (
+        ("granflow.cli.fronts",),
+        "avalanche front on a rigid or erodible incline; measured slopes vs mu_inf, mu_d",
+    ),
+    "case": (("granflow.cli.cases",), "list, show and run the teaching cases (cases/)"),
+    "run": (("granflow.cli.cases",), 'run your own case file (a case.toml with case = "NAME")'),
+    "incline-transient": (
+        ("granflow.cli.transient",),
+        "start-up, arrest and hysteresis of a layer on an incline (FiPy): u(z, t)",
+    ),
+    "shear-transient": (
+        ("granflow.cli.transient",),
+        "start-up of plane shear between rough walls (FiPy): u(z, t)",
+    ),
+    "sweep": (
+        ("granflow.cli.sweep",),
+        "run a TOML grid of computations on local processes or a Dask cluster",
+    ),
+}
+
+
 class UsageError(ValueError):
     """Bad command-line input; reported in one line with exit status 2."""
 
@@ -99,7 +142,9 @@ def _version() -> str:
         return "unknown"
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``granflow`` parser: every command, or only ``command`` (its modules alone are
+    imported; the other commands are listed by name and help, without options)."""
     parser = _Parser(
         prog="granflow",
         description=(
@@ -117,9 +162,22 @@ def build_parser() -> argparse.ArgumentParser:
         f"or with {DEBUG_ENV}=1)",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name in COMMAND_MODULES:
+    if command is None:
+        for name in COMMAND_MODULES:
+            importlib.import_module(name).register(sub)
+        return parser
+    wanted = COMMANDS[command][0] if command in COMMANDS else ()
+    for name in dict.fromkeys(wanted):
         importlib.import_module(name).register(sub)
+    for name, (_, text) in COMMANDS.items():  # the others, by name and help only
+        if name not in sub.choices:
+            sub.add_parser(name, help=text)
     return parser
+
+
+def _command(argv: Sequence[str]) -> str:
+    """The command word of ``argv``: its first argument that is not an option ("" if none)."""
+    return next((a for a in argv if not a.startswith("-")), "")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -130,7 +188,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = DEBUG_FLAG in argv or os.environ.get(DEBUG_ENV, "") not in ("", "0")
     argv = [a for a in argv if a != DEBUG_FLAG]
-    parser = build_parser()
+    parser = build_parser(_command(argv))
     args = parser.parse_args(argv)
     func = getattr(args, "func", None)
     if func is None:

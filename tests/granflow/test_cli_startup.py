@@ -1,0 +1,74 @@
+"""Start-up of the ``granflow`` command: only the modules of the command that runs.
+
+``granflow --help`` and ``--version`` import no module of a command (those pull in
+scipy.stats, FiPy, numba and matplotlib), and a command's parser is the same whether it
+is built alone or with every other command (issue 16: start-up).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+
+import pytest
+
+from granflow.cli import COMMAND_MODULES, COMMANDS, build_parser
+
+HEAVY = ("scipy", "fipy", "numba", "matplotlib", "xarray", "dask", "tqdm")
+
+
+def _subparsers(parser: argparse.ArgumentParser) -> argparse._SubParsersAction:
+    return next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+
+
+def _shape(parser: argparse.ArgumentParser) -> dict:
+    """Every option and subcommand of a parser, recursively (what parsing depends on)."""
+    out = {"options": sorted(s for a in parser._actions for s in a.option_strings)}
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            out["sub"] = {name: _shape(p) for name, p in a.choices.items()}
+    return out
+
+
+def test_the_command_table_matches_the_full_parser():
+    full = _subparsers(build_parser())
+    helps = {a.dest: a.help for a in full._choices_actions}
+    assert helps == {name: text for name, (_, text) in COMMANDS.items()}
+    assert {m for mods, _ in COMMANDS.values() for m in mods} == set(COMMAND_MODULES)
+
+
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+def test_a_command_built_alone_parses_as_in_the_full_parser(command: str):
+    alone = _subparsers(build_parser(command)).choices[command]
+    full = _subparsers(build_parser()).choices[command]
+    assert _shape(alone) == _shape(full)
+
+
+@pytest.mark.parametrize("argv", [["--version"], ["--help"], []])
+def test_help_and_version_import_no_command_module(argv: list[str]):
+    code = (
+        "import sys\n"
+        "from granflow.cli import main\n"
+        "try:\n"
+        f"    main({argv!r})\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        f"print(sorted(m for m in sys.modules if m.split('.')[0] in {HEAVY!r} or m in {HEAVY!r}))\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert run.stdout.strip().splitlines()[-1] == "[]", run.stdout
+    if argv == ["--help"]:
+        for name in COMMANDS:  # every command listed, with its help
+            assert name in run.stdout
+
+
+def test_an_unknown_command_is_one_line_and_exit_2(capsys):
+    from granflow.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["no-such-command"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "invalid choice: 'no-such-command'" in err[0]
