@@ -39,6 +39,7 @@ BENCHMARKS: dict[str, str] = {
     "continuum_transient": "bench_continuum_transient",
     "fronts": "bench_fronts",
     "cases": "bench_cases",
+    "startup": "bench_startup",
 }
 
 INTRO = """\
