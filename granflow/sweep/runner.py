@@ -510,6 +510,9 @@ def _summary(
     )
 
 
+WORKER_WAIT_S = 10.0  # how long a sweep waits for the scheduler's first worker
+
+
 def _connect(address: str) -> Any:
     """A dask.distributed Client on ``address`` whose workers can import granflow."""
     try:
@@ -522,10 +525,17 @@ def _connect(address: str) -> Any:
     except (OSError, TimeoutError) as exc:
         msg = f"scheduler={address!r} is not reachable: {exc}"
         raise ValueError(msg) from None
+    # a worker started just before the sweep may not have registered yet: wait for one
+    # (none after the wait is reported just below)
+    with contextlib.suppress(TimeoutError, OSError):
+        client.wait_for_workers(1, timeout=WORKER_WAIT_S)
     ok = client.run(_has_granflow)
     if not ok:
         client.close()
-        msg = f"scheduler={address!r} has no workers: start some with 'dask worker {address}'"
+        msg = (
+            f"scheduler={address!r} has no workers after {WORKER_WAIT_S:g} s: start some "
+            f"with 'dask worker {address}'"
+        )
         raise ValueError(msg)
     bad = sorted(w for w, has in ok.items() if not has)
     if bad:

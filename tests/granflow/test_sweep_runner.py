@@ -142,6 +142,18 @@ def test_dask_local_cluster_equals_serial_bit_for_bit(serial_grain, serial_gas, 
     assert_bitwise_equal(xr.open_dataset(gas.netcdf).load(), serial_gas)
 
 
+def test_a_scheduler_without_workers_is_named_after_a_wait(tmp_path, monkeypatch):
+    """A sweep waits for the scheduler's first worker (one started just before may not
+    have registered yet), then refuses a scheduler that has none, naming it."""
+    distributed = pytest.importorskip("distributed")
+    from granflow.sweep import runner
+
+    monkeypatch.setattr(runner, "WORKER_WAIT_S", 0.5)
+    cluster = distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None)
+    with cluster, pytest.raises(ValueError, match=r"has no workers after 0\.5 s"):
+        run_sweep(parse_sweep(GRAIN), tmp_path / "n.sweep", scheduler=cluster.scheduler_address)
+
+
 def test_resume_computes_only_missing_points(tmp_path):
     spec = parse_sweep(GRAIN)
     out = tmp_path / "r.sweep"
