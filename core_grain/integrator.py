@@ -26,6 +26,7 @@ documented and exposed as parameters:
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,6 +52,25 @@ _ZERO_PHASES = 3
 # Steps in a row without advancing the clock after which the event loop gives up (a
 # collision cascade, a Zeno cut and a phase take a few; 10^4 is a loop)
 _STALL_STEPS = 10_000
+# Rows of the compiled free-stretch buffers: first batch, largest batch (_free_stretch)
+_BATCH_MIN, _BATCH_MAX = 256, 16_384
+
+# The compiled free stretches (core_grain.bounce_kernel), loaded on first use; None when
+# GRANFLOW_PURE_PYTHON=1, numba is missing, or its hypot differs from math.hypot.
+_BOUNCE = {"kernel": None, "loaded": os.environ.get("GRANFLOW_PURE_PYTHON", "") == "1"}
+
+
+def _bounce_kernel():
+    """The compiled free-stretch kernel, or None (pure-Python event loop)."""
+    if not _BOUNCE["loaded"]:
+        _BOUNCE["loaded"] = True
+        try:
+            from core_grain import bounce_kernel as bk
+        except ImportError:  # pragma: no cover - numba is a dependency
+            return None
+        if flight._KERNEL is not None and bk.hypot_matches_python():
+            _BOUNCE["kernel"] = bk
+    return _BOUNCE["kernel"]
 
 
 @dataclass(frozen=True)
@@ -193,6 +213,8 @@ class _Run:
         }
         self.zero_phases = 0  # consecutive contact phases of zero duration
         self.final: State = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        self.kernel = None  # the compiled free stretches (simulate sets it) and its buffers
+        self.buffers: tuple | None = None
 
     def event(self, t, kind, grain, x, y, vx, vy, om) -> bool:
         """Record an event; True if the stop condition asks to end the run after it."""
@@ -220,6 +242,7 @@ def simulate(
     max_events: int = 100_000,
     stop=None,
     exact_phases: bool = True,
+    compiled: bool = True,
 ) -> Trajectory:
     """Integrate the grain from a free or touching initial state until ``t_end``.
 
@@ -255,6 +278,10 @@ def simulate(
         Contact phases in closed form (default: rolling and frictionless sliding by
         :mod:`core_grain.rolling_exact`, Coulomb sliding by
         :mod:`core_grain.sliding_exact`) or every one by DOP853 (False, the reference).
+    compiled : bool
+        Run stretches of collisions and flights in compiled code
+        (:mod:`core_grain.bounce_kernel`, default; the same events, bit for bit) or
+        pass by pass in Python (False, the reference; also with GRANFLOW_PURE_PYTHON=1).
 
     Returns
     -------
@@ -275,6 +302,8 @@ def simulate(
         stop,
         bool(exact_phases),
     )
+    if compiled:
+        run.kernel = _bounce_kernel()
     start = (0.0, float(x0), float(y0), float(vx0), float(vy0), float(omega0))
     status = _loop(run, start, float(t_end))
     return _result(run, status, float(t_end))
@@ -336,6 +365,8 @@ def _loop(run: _Run, state: State, t_end: float) -> str:
 
     Each pass is one step: a contact phase to its event, or, at a free instant, the
     collisions followed by a flight to the next impact (a take-off flies at once).
+    With the compiled kernel, free passes run in a row in compiled code first
+    (:func:`_free_stretch`); the kernel hands back the pass it cannot do.
     The stopping rules: t_end reached in a flight or a phase ("completed"), a grain at
     rest in a hollow with mu <= mu_s ("trapped"), the stop condition ("stopped"), the
     cap on the number of events ("max_events"); the Zeno rule turns chattering into a
@@ -346,6 +377,12 @@ def _loop(run: _Run, state: State, t_end: float) -> str:
     status: str | None = None
     t_last, still = state[0], 0  # steps in a row that have not advanced the clock
     while status is None:
+        if contact is None and run.kernel is not None:
+            status, state, leaving, t_last, still = _free_stretch(
+                run, state, leaving, t_end, t_last, still
+            )
+            if status is not None:
+                break
         if state[0] > t_last:
             t_last, still = state[0], 0
         else:
@@ -369,6 +406,95 @@ def _loop(run: _Run, state: State, t_end: float) -> str:
                 status, state = _flight(run, state, t_end, None)
     run.final = state
     return status
+
+
+def _free_stretch(
+    run: _Run, state: State, leaving: int | None, t_end: float, t_last: float, still: int
+) -> tuple[str | None, State, int | None, float, int]:
+    """Free passes of :func:`_loop` (collisions, then a flight) in compiled code.
+
+    :func:`core_grain.bounce_kernel.bounce_kernel` runs passes from ``state`` until the
+    next one is not plain (a contact phase, rest, the cap on events, the stall guard) or
+    t_end; its events and flights are replayed here into Event and Segment objects, in
+    order, calling the stop condition on each event; a stop at event k truncates the
+    stretch there (the state after event k is the event's). Returns (status: None,
+    "completed" or "stopped"; state; leaving; the stall guard's t_last and still), at
+    the start of a pass the Python loop then does itself.
+    """
+    bk = run.kernel
+    p = run.p
+    prm = np.empty(bk.N_PARAMS)
+    prm[bk.P_MU], prm[bk.P_E], prm[bk.P_F], prm[bk.P_J], prm[bk.P_LAM] = p.mu, p.e, p.f, p.j, p.lam
+    prm[bk.P_ZENO], prm[bk.P_REST] = run.zeno, run.rest_speed
+    prm[bk.P_RULE], prm[bk.P_TEND] = bk.RULE_CODES[run.rule], t_end
+    st = np.array(state, dtype=float)
+    none = flight._NONE
+    while True:
+        if run.buffers is None:
+            run.buffers = _buffers(bk, _BATCH_MIN)
+        ev, ev_seg, seg = run.buffers
+        code, n_ev, n_seg, lv, t_last, still = bk.bounce_kernel(
+            st,
+            none if leaving is None else leaving,
+            prm,
+            len(run.events),
+            run.max_events,
+            t_last,
+            still,
+            _STALL_STEPS,
+            ev,
+            ev_seg,
+            seg,
+        )
+        leaving = None if lv == none else int(lv)
+        stopped = _replay(run, ev[:n_ev].tolist(), ev_seg[:n_ev].tolist(), seg[:n_seg].tolist())
+        if stopped is not None:
+            return "stopped", stopped, None, t_last, still
+        state = tuple(st.tolist())
+        if code == bk.COMPLETED:
+            return "completed", state, None, t_last, still
+        if code != bk.FULL:
+            return None, state, leaving, t_last, still
+        if len(ev) < _BATCH_MAX:  # a long stretch: larger batches
+            run.buffers = _buffers(bk, 4 * len(ev))
+
+
+def _buffers(bk, rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Event rows, their flight counts and flight rows for the kernel; at least
+    2 MARGIN rows, so that every batch makes progress (a pass needs MARGIN free rows)."""
+    rows = max(rows, 2 * bk.MARGIN)
+    return (
+        np.empty((rows, bk.EV_COLS)),
+        np.empty(rows, dtype=np.int64),
+        np.empty((rows, bk.SEG_COLS)),
+    )
+
+
+def _replay(run: _Run, events: list, ev_seg: list, flights: list) -> State | None:
+    """Append a compiled stretch's events (all collisions) and flights to ``run``.
+
+    Events and flights interleave as in the Python loop (``ev_seg[k]`` flights precede
+    event k). The stop condition is called on each event in order; if it asks to stop at
+    event k, the stretch ends there and the state after event k is returned (else None).
+    """
+    segs, evs, counts = run.segments, run.events, run.counts
+    stop = run.stop
+    done = 0  # flights appended
+    for k, (t, g, x, y, vx, vy, om) in enumerate(events):
+        for t0, t1, x0, y0, vx0, vy0, om0, y_int in flights[done : ev_seg[k]]:
+            segs.append(Segment(FLIGHT, t0, t1, -1, (x0, y0), (vx0, vy0), om0, y_integral=y_int))
+        done = ev_seg[k]
+        ev = Event(t, "collision", int(g), x, y, vx, vy, om)
+        evs.append(ev)
+        if stop is not None and stop(ev):
+            counts["collisions"] += k + 1
+            counts["flights"] += done
+            return (t, x, y, vx, vy, om)
+    for t0, t1, x0, y0, vx0, vy0, om0, y_int in flights[done:]:
+        segs.append(Segment(FLIGHT, t0, t1, -1, (x0, y0), (vx0, vy0), om0, y_integral=y_int))
+    counts["collisions"] += len(events)
+    counts["flights"] += len(flights)
+    return None
 
 
 def _result(run: _Run, status: str, t_end: float) -> Trajectory:

@@ -664,7 +664,10 @@ def test_inelastic_collapse_on_top_of_a_grain(e):
 
 def test_a_loop_of_zero_length_steps_is_an_error_not_a_hang(monkeypatch):
     """The stall guard: flights that never advance the clock (as a spurious t ~ 1e-14 root
-    once made) end the run with a RuntimeError naming the instant, not an endless loop."""
+    once made) end the run with a RuntimeError naming the instant, not an endless loop.
+
+    (The Python loop's flights; the compiled kernel hands such a pass back to it, see
+    tests/core_grain/test_bounce_kernel.py.)"""
     import core_grain.integrator as integ
 
     def stuck(run, state, t_end, leaving):  # a flight that goes nowhere
@@ -672,5 +675,5 @@ def test_a_loop_of_zero_length_steps_is_an_error_not_a_hang(monkeypatch):
 
     monkeypatch.setattr(integ, "_flight", stuck)
     p = GrainParams(mu=0.3, e=0.0, f=0.0)
-    with pytest.raises(RuntimeError, match=r"stalled at t = 0\.0"):
-        simulate(p, 0.3, 2.0, 0.1, 0.0, 0.0, t_end=50.0)  # in the air: a flight comes first
+    with pytest.raises(RuntimeError, match=r"stalled at t = 0\.0"):  # in the air
+        simulate(p, 0.3, 2.0, 0.1, 0.0, 0.0, t_end=50.0, compiled=False)
