@@ -97,20 +97,22 @@ def _visit(n, x0, y0, vx, vy, mu, lam, t_low, forward, start_a, start_b, osculat
     if n in (start_a, start_b, osculating):
         return False
     best_t = best[0]
-    if best_t < np.inf:
-        if forward and best_t < _reach_time(x0, vx, mu, n * lam - 1.0):
-            return True  # later grains are reached only after the impact already found
-        tb = min(best_t, t_low)
-        xa, xb = x0, x0 + vx * tb + 0.5 * mu * tb * tb
-        xmin, xmax = min(xa, xb), max(xa, xb)
-        if mu > 0.0 and 0.0 < -vx < tb * mu:
-            tv = -vx / mu
-            xv = x0 + vx * tv + 0.5 * mu * tv * tv
-            xmin, xmax = min(xmin, xv), max(xmax, xv)
-        y_lo = max(min(y0, y0 + vy * tb - 0.5 * tb * tb), 0.0)
-        dx = max(0.0, max(xmin - n * lam, n * lam - xmax))
-        if dx * dx + y_lo * y_lo >= 1.0 + 1e-9:
-            return False
+    if forward and best_t < _reach_time(x0, vx, mu, n * lam - 1.0):
+        return True  # later grains are reached only after the impact already found
+    # The path up to the earliest impact found, or up to t_low if none yet (below the
+    # hollows' height it must have hit the line), stays in the box [xmin, xmax] x
+    # [y_lo, inf): a grain whose circle (with 1e-9 of slack) misses the box is not solved.
+    tb = min(best_t, t_low)
+    xa, xb = x0, x0 + vx * tb + 0.5 * mu * tb * tb
+    xmin, xmax = min(xa, xb), max(xa, xb)
+    if mu > 0.0 and 0.0 < -vx < tb * mu:
+        tv = -vx / mu
+        xv = x0 + vx * tv + 0.5 * mu * tv * tv
+        xmin, xmax = min(xmin, xv), max(xmax, xv)
+    y_lo = max(min(y0, y0 + vy * tb - 0.5 * tb * tb), 0.0)
+    dx = max(0.0, max(xmin - n * lam, n * lam - xmax))
+    if dx * dx + y_lo * y_lo >= 1.0 + 1e-9:
+        return False
     c = _quartic(x0 - n * lam, y0, vx, vy, mu)
     t = _approach(c, 4, x0, y0, vx, vy, mu, n * lam)
     if t < best_t:
