@@ -481,20 +481,42 @@ def _replay(run: _Run, events: list, ev_seg: list, flights: list) -> State | Non
     stop = run.stop
     done = 0  # flights appended
     for k, (t, g, x, y, vx, vy, om) in enumerate(events):
-        for t0, t1, x0, y0, vx0, vy0, om0, y_int in flights[done : ev_seg[k]]:
-            segs.append(Segment(FLIGHT, t0, t1, -1, (x0, y0), (vx0, vy0), om0, y_integral=y_int))
+        segs.extend(_flight_segment(*row) for row in flights[done : ev_seg[k]])
         done = ev_seg[k]
-        ev = Event(t, "collision", int(g), x, y, vx, vy, om)
+        ev = _new(Event)  # Event(t, "collision", int(g), x, y, vx, vy, om), without the
+        ev.__dict__.update(  # frozen dataclass's __setattr__ per field (this is hot)
+            t=t, kind="collision", grain=int(g), x=x, y=y, vx=vx, vy=vy, omega=om
+        )
         evs.append(ev)
         if stop is not None and stop(ev):
             counts["collisions"] += k + 1
             counts["flights"] += done
             return (t, x, y, vx, vy, om)
-    for t0, t1, x0, y0, vx0, vy0, om0, y_int in flights[done:]:
-        segs.append(Segment(FLIGHT, t0, t1, -1, (x0, y0), (vx0, vy0), om0, y_integral=y_int))
+    segs.extend(_flight_segment(*row) for row in flights[done:])
     counts["collisions"] += len(events)
     counts["flights"] += len(flights)
     return None
+
+
+_new = object.__new__
+
+
+def _flight_segment(t0, t1, x0, y0, vx0, vy0, om, y_int) -> Segment:
+    """``Segment(FLIGHT, t0, t1, -1, (x0, y0), (vx0, vy0), om, y_integral=y_int)``, built
+    without the frozen dataclass's __setattr__ per field (it is hot in replays)."""
+    seg = _new(Segment)
+    seg.__dict__.update(
+        kind=FLIGHT,
+        t0=t0,
+        t1=t1,
+        grain=-1,
+        p0=(x0, y0),
+        v0=(vx0, vy0),
+        omega=om,
+        sol=None,
+        y_integral=y_int,
+    )
+    return seg
 
 
 def _result(run: _Run, status: str, t_end: float) -> Trajectory:

@@ -219,3 +219,23 @@ def test_pure_python_disables_the_kernel():
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+def test_replayed_objects_are_the_dataclasses():
+    """The replay's fast constructors build the same Event and Segment objects."""
+    from dataclasses import fields
+
+    from core_grain.integrator import FLIGHT, Event, Segment
+
+    seg = integ._flight_segment(1.0, 2.0, 0.1, 0.9, 0.2, 0.3, 0.4, 0.5)
+    ref = Segment(FLIGHT, 1.0, 2.0, -1, (0.1, 0.9), (0.2, 0.3), 0.4, y_integral=0.5)
+    assert seg == ref
+    assert list(vars(seg)) == [f.name for f in fields(Segment)]
+    assert hash(seg.p0) == hash(ref.p0)
+    p, start = pushed({"mu": 0.3, "e": 0.5, "f": 0.25})
+    tr = simulate(p, *start, t_end=20.0)
+    ev = tr.events[0]
+    assert type(ev) is Event
+    assert list(vars(ev)) == [f.name for f in fields(Event)]
+    assert ev == Event(*(getattr(ev, f.name) for f in fields(Event)))
+    assert hash(ev) == hash(Event(*(getattr(ev, f.name) for f in fields(Event))))
