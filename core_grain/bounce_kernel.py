@@ -30,9 +30,11 @@ The kernel hands back at a pass boundary whenever the next pass is not a plain o
 a grain at rest in a hollow (rest rule), a contact phase started by the Zeno rule
 (|r'| <= zeno_velocity with N > 0), a flight starting on three grains, a cascade that
 does not fit or does not end, the cap on events, the stall guard, full buffers (code
-FULL), or t_end reached in a flight (code COMPLETED). A pass it cannot finish is rolled
-back (its events and segment dropped, the state restored), so the Python loop redoes it
-from the same state: the event sequence is exactly that of the Python loop.
+FULL), or t_end reached in a flight (code COMPLETED); and after a pass with a collision
+the stop condition must see (code LOUD), so that it never runs far past a stop. A pass
+it cannot finish is rolled back (its events and segment dropped, the state restored),
+so the Python loop redoes it from the same state: the event sequence is exactly that of
+the Python loop.
 
 Bit-for-bit agreement needs the same floating-point operations in the same order. The
 trigonometric functions are the C library's in both; ``math.hypot`` is not (CPython
@@ -54,10 +56,11 @@ from core_grain.flight_kernel import _NONE, next_impact_kernel
 HANDBACK = 0  # the next pass is the Python loop's (or nothing happened)
 COMPLETED = 1  # t_end reached in a flight: the run is complete
 FULL = 2  # buffers full: replay and call again
+LOUD = 3  # a pass had a collision the stop condition must see: replay and call again
 
 # layout of the parameter array
-P_MU, P_E, P_F, P_J, P_LAM, P_ZENO, P_REST, P_RULE, P_TEND = range(9)
-N_PARAMS = 9
+P_MU, P_E, P_F, P_J, P_LAM, P_ZENO, P_REST, P_RULE, P_TEND, P_QLO, P_QHI = range(11)
+N_PARAMS = 11
 RULE_CODES = {"coulomb": 0, "printed": 1}
 
 # Columns of the event rows (t, grain, x, y, vx, vy, omega; every event is a collision)
@@ -209,15 +212,19 @@ def bounce_kernel(
     """Run passes of the event loop from the free instant ``st`` = (t, x, y, vx, vy, omega).
 
     ``leaving`` is the grain a take-off leaves (``_NONE`` otherwise); ``prm`` the
-    parameters (P_* layout); ``n_events`` the events recorded so far, ``max_events`` their
-    cap; ``t_last``, ``still`` the stall guard's clock and count. Events go to ``ev``
-    (EV_COLS columns; ``ev_seg[k]``: flights recorded before event k) and flights to
-    ``seg`` (SEG_COLS columns). ``st`` is overwritten with the state at return.
+    parameters (P_* layout; collisions with a grain outside [P_QLO, P_QHI] are "loud":
+    the stop condition must see them, so the kernel returns, code LOUD, after the pass
+    that has one, rather than run on past a stop); ``n_events`` the events recorded so
+    far, ``max_events`` their cap; ``t_last``, ``still`` the stall guard's clock and
+    count. Events go to ``ev`` (EV_COLS columns; ``ev_seg[k]``: flights recorded before
+    event k) and flights to ``seg`` (SEG_COLS columns). ``st`` is overwritten with the
+    state at return.
 
     Returns (code, events written, flights written, leaving, t_last, still).
     """
     mu, e, f, j, lam = prm[P_MU], prm[P_E], prm[P_F], prm[P_J], prm[P_LAM]
     zeno, rest, rule, t_end = prm[P_ZENO], prm[P_REST], int(prm[P_RULE]), prm[P_TEND]
+    q_lo, q_hi = prm[P_QLO], prm[P_QHI]
     t, x, y, vx, vy, om = st[0], st[1], st[2], st[3], st[4], st[5]
     ev_cap, seg_cap = ev.shape[0], seg.shape[0]
     grains = np.empty(3, dtype=np.int64)
@@ -235,6 +242,7 @@ def bounce_kernel(
             code = FULL
             break
         ev0 = n_ev
+        loud = False
         vx0, vy0, om0 = vx, vy, om
         nt = _touching(x, y, lam, grains)
         ok = True
@@ -261,6 +269,8 @@ def bounce_kernel(
                 row[4], row[5], row[6] = vx, vy, om
                 ev_seg[n_ev] = n_seg
                 n_ev += 1
+                if not q_lo <= best_m <= q_hi:
+                    loud = True
                 if nt == 2 and py_hypot(vx, vy) < rest:
                     vx, vy = 0.0, 0.0
                     done = True
@@ -302,5 +312,8 @@ def bounce_kernel(
         dxn = x - n * lam
         r = py_hypot(dxn, y)
         x, y = n * lam + dxn / r, y / r
+        if loud:
+            code = LOUD
+            break
     st[0], st[1], st[2], st[3], st[4], st[5] = t, x, y, vx, vy, om
     return code, n_ev, n_seg, leaving, t_last, still

@@ -185,6 +185,24 @@ def _touching(x: float, y: float, lam: float, tol: float = 1e-9) -> list[int]:
     return [m for m in (n - 1, n, n + 1) if abs(math.hypot(x - m * lam, y) - 1.0) < tol]
 
 
+class _Tally:
+    """A list that only counts what is appended (``simulate(record=False)``)."""
+
+    __slots__ = ("n",)
+
+    def __init__(self):
+        self.n = 0
+
+    def append(self, _item) -> None:
+        self.n += 1
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __iter__(self):
+        return iter(())
+
+
 class _Run:
     """Mutable state of one integration (kept private; the result is a Trajectory)."""
 
@@ -198,12 +216,14 @@ class _Run:
         max_events: int,
         stop,
         exact: bool,
+        record: bool = True,
     ):
         self.p, self.rtol, self.rule = p, rtol, rule
         self.zeno, self.rest_speed, self.max_events = zeno_velocity, rest_speed, max_events
         self.stop, self.exact = stop, exact
-        self.segments: list[Segment] = []
-        self.events: list[Event] = []
+        self.record = record
+        self.segments: list[Segment] = [] if record else _Tally()
+        self.events: list[Event] = [] if record else _Tally()
         self.counts = {
             "collisions": 0,
             "flights": 0,
@@ -243,6 +263,7 @@ def simulate(
     stop=None,
     exact_phases: bool = True,
     compiled: bool = True,
+    record: bool = True,
 ) -> Trajectory:
     """Integrate the grain from a free or touching initial state until ``t_end``.
 
@@ -273,7 +294,10 @@ def simulate(
         Cap on the number of events.
     stop : callable, optional
         ``stop(event) -> bool``; the run ends (status "stopped") after the first
-        event for which it returns True.
+        event for which it returns True. It may carry an attribute
+        ``quiet_grains = (lo, hi)``, re-read after each call: a promise that ``stop``
+        returns False, with no side effect, on a collision with a grain lo <= n <= hi;
+        the compiled stretches then skip those calls (:func:`_replay`).
     exact_phases : bool
         Contact phases in closed form (default: rolling and frictionless sliding by
         :mod:`core_grain.rolling_exact`, Coulomb sliding by
@@ -282,6 +306,10 @@ def simulate(
         Run stretches of collisions and flights in compiled code
         (:mod:`core_grain.bounce_kernel`, default; the same events, bit for bit) or
         pass by pass in Python (False, the reference; also with GRANFLOW_PURE_PYTHON=1).
+    record : bool
+        Keep the events and segments (default). False: the Trajectory has none (the
+        stop condition still sees every event it asks for; the counts are complete), for
+        callers that only need what their stop condition collects.
 
     Returns
     -------
@@ -301,6 +329,7 @@ def simulate(
         max_events,
         stop,
         bool(exact_phases),
+        bool(record),
     )
     if compiled:
         run.kernel = _bounce_kernel()
@@ -430,6 +459,9 @@ def _free_stretch(
     st = np.array(state, dtype=float)
     none = flight._NONE
     while True:
+        # collisions the stop condition ignores (it says so): the kernel runs past them
+        lo, hi = (-math.inf, math.inf) if run.stop is None else _quiet(run.stop)
+        prm[bk.P_QLO], prm[bk.P_QHI] = lo, hi
         if run.buffers is None:
             run.buffers = _buffers(bk, _BATCH_MIN)
         ev, ev_seg, seg = run.buffers
@@ -453,10 +485,18 @@ def _free_stretch(
         state = tuple(st.tolist())
         if code == bk.COMPLETED:
             return "completed", state, None, t_last, still
+        if code == bk.LOUD:
+            continue
         if code != bk.FULL:
             return None, state, leaving, t_last, still
         if len(ev) < _BATCH_MAX:  # a long stretch: larger batches
             run.buffers = _buffers(bk, 4 * len(ev))
+
+
+def _quiet(stop) -> tuple[float, float]:
+    """The grains (lo, hi) on which a collision does not concern ``stop`` (its
+    ``quiet_grains``; none by default)."""
+    return getattr(stop, "quiet_grains", (1, 0))
 
 
 def _buffers(bk, rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -474,24 +514,41 @@ def _replay(run: _Run, events: list, ev_seg: list, flights: list) -> State | Non
     """Append a compiled stretch's events (all collisions) and flights to ``run``.
 
     Events and flights interleave as in the Python loop (``ev_seg[k]`` flights precede
-    event k). The stop condition is called on each event in order; if it asks to stop at
-    event k, the stretch ends there and the state after event k is returned (else None).
+    event k). The stop condition is called on each event in order, except on collisions
+    with the grains its ``quiet_grains`` exempts; if it asks to stop at event k, the
+    stretch ends there and the state after event k is returned (else None).
     """
-    segs, evs, counts = run.segments, run.events, run.counts
-    stop = run.stop
+    segs, evs, counts, stop = run.segments, run.events, run.counts, run.stop
+    lo, hi = _quiet(stop)
+    if not run.record:  # count, and build an Event only for the stop condition
+        for k, (t, g, x, y, vx, vy, om) in enumerate(events):
+            if stop is None or lo <= g <= hi:
+                continue
+            if stop(_event(t, g, x, y, vx, vy, om)):
+                evs.n += k + 1
+                segs.n += ev_seg[k]
+                counts["collisions"] += k + 1
+                counts["flights"] += ev_seg[k]
+                return (t, x, y, vx, vy, om)
+            lo, hi = _quiet(stop)
+        evs.n += len(events)
+        segs.n += len(flights)
+        counts["collisions"] += len(events)
+        counts["flights"] += len(flights)
+        return None
     done = 0  # flights appended
     for k, (t, g, x, y, vx, vy, om) in enumerate(events):
         segs.extend(_flight_segment(*row) for row in flights[done : ev_seg[k]])
         done = ev_seg[k]
-        ev = _new(Event)  # Event(t, "collision", int(g), x, y, vx, vy, om), without the
-        ev.__dict__.update(  # frozen dataclass's __setattr__ per field (this is hot)
-            t=t, kind="collision", grain=int(g), x=x, y=y, vx=vx, vy=vy, omega=om
-        )
+        ev = _event(t, g, x, y, vx, vy, om)
         evs.append(ev)
-        if stop is not None and stop(ev):
+        if stop is None or lo <= g <= hi:
+            continue
+        if stop(ev):
             counts["collisions"] += k + 1
             counts["flights"] += done
             return (t, x, y, vx, vy, om)
+        lo, hi = _quiet(stop)
     segs.extend(_flight_segment(*row) for row in flights[done:])
     counts["collisions"] += len(events)
     counts["flights"] += len(flights)
@@ -499,6 +556,14 @@ def _replay(run: _Run, events: list, ev_seg: list, flights: list) -> State | Non
 
 
 _new = object.__new__
+
+
+def _event(t, g, x, y, vx, vy, om) -> Event:
+    """``Event(t, "collision", int(g), x, y, vx, vy, om)``, built without the frozen
+    dataclass's __setattr__ per field (it is hot in replays)."""
+    ev = _new(Event)
+    ev.__dict__.update(t=t, kind="collision", grain=int(g), x=x, y=y, vx=vx, vy=vy, omega=om)
+    return ev
 
 
 def _flight_segment(t0, t1, x0, y0, vx0, vy0, om, y_int) -> Segment:
@@ -524,8 +589,8 @@ def _result(run: _Run, status: str, t_end: float) -> Trajectory:
     _t, x, y, vx, vy, om = run.final
     return Trajectory(
         run.p,
-        tuple(run.segments),
-        tuple(run.events),
+        tuple(run.segments) if run.record else (),
+        tuple(run.events) if run.record else (),
         t_end,
         (x, y, vx, vy, om),
         status,

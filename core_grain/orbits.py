@@ -99,6 +99,7 @@ def return_map(
             return True
         return False
 
+    stop.quiet_grains = (0, 0)  # collisions with grain 0 never stop the run
     tr = simulate(p, x0, y0, vx, vy, om, t_max, rtol=rtol, stop=stop, max_events=2_000)
     if "ev" not in hit:
         status = "trapped" if tr.status == "trapped" else "timeout"
@@ -377,6 +378,7 @@ def first_impacts(
     def stop(ev):
         if ev.kind == "collision" and ev.grain > seen["max"]:
             seen["max"] = ev.grain
+            stop.quiet_grains = (-(2**62), ev.grain)  # grains already reached: no effect
             th = math.atan2(ev.x - ev.grain * lam, ev.y)
             (urx, ury), (utx, uty) = unit_vectors(th)
             rows.append([th, ev.vx * urx + ev.vy * ury, ev.vx * utx + ev.vy * uty, ev.omega])
@@ -390,7 +392,19 @@ def first_impacts(
             return len(rows) >= n_grains
         return False
 
-    tr = simulate(p, x0, y0, vx0, vy0, omega0, t_max, stop=stop, max_events=50 * n_grains + 10_000)
+    stop.quiet_grains = (-(2**62), seen["max"])
+    tr = simulate(
+        p,
+        x0,
+        y0,
+        vx0,
+        vy0,
+        omega0,
+        t_max,
+        stop=stop,
+        max_events=50 * n_grains + 10_000,
+        record=False,  # only what stop collects is used
+    )
     status = (
         "escaped" if seen.get("escaped") else ("periodic" if seen.get("periodic") else tr.status)
     )

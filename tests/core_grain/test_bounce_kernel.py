@@ -180,6 +180,7 @@ def test_kernel_stall_guard_and_cap_hand_back():
     prm = np.zeros(bk.N_PARAMS)
     prm[bk.P_MU], prm[bk.P_E], prm[bk.P_J], prm[bk.P_LAM] = 0.3, 0.5, 0.05, 1.0
     prm[bk.P_ZENO], prm[bk.P_REST], prm[bk.P_TEND] = 1e-9, 1e-6, 10.0
+    prm[bk.P_QLO], prm[bk.P_QHI] = -math.inf, math.inf  # no stop condition
     ev, ev_seg, seg = integ._buffers(bk, 256)
     start = np.array([1.0, 0.3, 5.0, 0.1, 0.0, 0.0])
     for n_events, still in ((0, integ._STALL_STEPS), (100, 0)):
@@ -192,6 +193,15 @@ def test_kernel_stall_guard_and_cap_hand_back():
     assert out[0] == bk.COMPLETED
     assert st[0] == 10.0
     assert out[1] > 3
+    first = ev[0].copy()
+    prm[bk.P_QLO] = prm[bk.P_QHI] = first[1]  # a stop that only watches other grains
+    st = start.copy()
+    out = bk.bounce_kernel(st, _NONE, prm, 0, 10**6, 0.0, 0, 10_000, ev, ev_seg, seg)
+    assert out[0] == bk.LOUD  # back after the pass with the first such collision
+    grains = ev[: out[1], 1]
+    assert np.all(grains[:-1] == first[1])
+    assert grains[-1] != first[1]
+    assert out[2] == ev_seg[out[1] - 1] + 1  # that pass's flight is done, no more
 
 
 def test_py_hypot_is_math_hypot():
@@ -239,3 +249,50 @@ def test_replayed_objects_are_the_dataclasses():
     assert list(vars(ev)) == [f.name for f in fields(Event)]
     assert ev == Event(*(getattr(ev, f.name) for f in fields(Event)))
     assert hash(ev) == hash(Event(*(getattr(ev, f.name) for f in fields(Event))))
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_record_false_and_quiet_grains(compiled):
+    """record=False keeps no events or segments but the same status, final state and
+    counts; a stop condition's quiet_grains only spares calls that would return False."""
+    p, start = pushed({"mu": 0.3, "e": 0.5, "f": 0.25})  # ~7 collisions a grain
+    calls = {"loud": [], "quiet": []}
+
+    def make(name, quiet):
+        seen = {"max": 0}
+
+        def stop(ev):
+            calls[name].append(ev)
+            if ev.kind == "collision" and ev.grain > seen["max"]:
+                seen["max"] = ev.grain
+                if quiet:
+                    stop.quiet_grains = (-(2**62), ev.grain)
+                return ev.grain >= 40
+            return False
+
+        if quiet:
+            stop.quiet_grains = (-(2**62), 0)
+        return stop
+
+    ref = simulate(p, *start, t_end=500.0, stop=make("loud", False), compiled=False)
+    for record in (True, False):
+        calls["quiet"] = []
+        tr = simulate(
+            p, *start, t_end=500.0, stop=make("quiet", True), compiled=compiled, record=record
+        )
+        assert (tr.status, tr.final, tr.counts) == (ref.status, ref.final, ref.counts)
+        assert tr.status == "stopped"
+        if record:
+            assert fingerprint(tr) == fingerprint(ref)
+        else:
+            assert tr.events == tr.segments == ()
+        news = [ev for ev in calls["loud"] if ev.kind != "collision" or ev in calls["quiet"]]
+        assert calls["quiet"][-1] == ref.events[-1]
+        if not compiled:  # the Python loop calls stop on every event
+            assert calls["quiet"] == calls["loud"]
+        else:  # the kernel's stretches skip the quiet collisions, and only them
+            assert set(calls["quiet"]) <= set(calls["loud"])
+            skipped = [ev for ev in calls["loud"] if ev not in set(calls["quiet"])]
+            assert skipped
+            assert all(ev.kind == "collision" for ev in skipped)
+        assert news
