@@ -1,8 +1,9 @@
 r"""Compiled free stretches of the event loop (numba): collisions and flights in a row.
 
-Profiling ``transitions`` at e = 0.5, f = 0.25 showed ~85% of the time in the Python
-event loop of :mod:`core_grain.integrator` around ~90k bounces (~60 us of Python
-overhead each, against ~15 us for the compiled impact search). A bouncing grain spends
+Profiling ``transitions`` at e = 0.5, f = 0.25 (cProfile, which inflates Python calls)
+put most of the time in the Python event loop of :mod:`core_grain.integrator`, around
+~90k bounces; unprofiled, a pass of that loop cost ~20-30 us, the compiled impact search
+included (docs/performance_history.md). A bouncing grain spends
 long stretches in *free* instants -- collisions, then a flight to the next impact --
 between contact phases. :func:`bounce_kernel` runs such a stretch in compiled code,
 pass for pass as :func:`core_grain.integrator._loop` would:
@@ -28,7 +29,8 @@ on each event in order (:func:`core_grain.integrator._free_stretch`).
 
 The kernel hands back at a pass boundary whenever the next pass is not a plain one:
 a grain at rest in a hollow (rest rule), a contact phase started by the Zeno rule
-(|r'| <= zeno_velocity with N > 0), a flight starting on three grains, a cascade that
+(|r'| <= zeno_velocity with N > 0: code CONTACT, the phase decided as
+:func:`core_grain.integrator._contact_mode` does), a flight starting on three grains, a cascade that
 does not fit or does not end, the cap on events, the stall guard, full buffers (code
 FULL), or t_end reached in a flight (code COMPLETED); and after a pass with a collision
 the stop condition must see (code LOUD), so that it never runs far past a stop. A pass
@@ -37,10 +39,11 @@ so the Python loop redoes it from the same state: the event sequence is exactly 
 the Python loop.
 
 Bit-for-bit agreement needs the same floating-point operations in the same order. The
-trigonometric functions are the C library's in both; ``math.hypot`` is not (CPython
-3.10+ has its own correctly-rounded-style algorithm), so :func:`py_hypot` ports the
-CPython algorithm, and :func:`hypot_matches_python` checks it against ``math.hypot``
-(the integrator only uses the kernel when it does).
+trigonometric functions are the C library's in both; ``math.hypot`` is not (CPython has
+its own algorithm, which differs from the C library's in the last bit in ~0.6% of
+cases), so :func:`py_hypot` ports CPython 3.11's, and :func:`hypot_matches_python`
+checks it against ``math.hypot`` (the integrator only uses the kernel when it matches:
+another Python version with another algorithm falls back to the Python loop).
 """
 
 from __future__ import annotations
@@ -57,6 +60,8 @@ HANDBACK = 0  # the next pass is the Python loop's (or nothing happened)
 COMPLETED = 1  # t_end reached in a flight: the run is complete
 FULL = 2  # buffers full: replay and call again
 LOUD = 3  # a pass had a collision the stop condition must see: replay and call again
+CONTACT = 4  # the Zeno rule starts a contact phase: st[6:9] = (grain, mode, sigma)
+ST_SIZE = 10  # the state array: t, x, y, vx, vy, omega, grain, mode, sigma, Zeno cut
 
 # layout of the parameter array
 P_MU, P_E, P_F, P_J, P_LAM, P_ZENO, P_REST, P_RULE, P_TEND, P_QLO, P_QHI = range(11)
@@ -184,11 +189,35 @@ def _collide(th, vx, vy, om, e, f, j, rule):
 
 
 @njit(cache=True)
-def _zeno_contact(x, y, vx, vy, lam, mu, zeno, grains, nt):
-    """True if integrator._zeno_contact would start a contact phase here.
+def _contact_mode(th, w, om, mu, f, j):
+    """integrator._contact_mode: (mode, sigma) of the contact phase that starts at
+    (th, w, om) on r = 1; mode 0 if the grain takes off (N <= 0), 1 roll, 2 slide.
 
-    A touched grain with |r'| <= zeno_velocity and N = cos th - mu sin th - w^2 > 0 is a
-    contact, unless the grain moves along it into the other grain of a hollow.
+    N = cos th - mu sin th - w^2; f = 0: frictionless sliding; a slip s = w - om/2 != 0:
+    Coulomb sliding against it; else rolling if T = -4 j theta'' lies in the cone
+    |T| <= f N, with (1 + 4j) theta'' = sin th + mu cos th, else sliding the way T pulls.
+    """
+    n_force = math.cos(th) - mu * math.sin(th) - w * w
+    if n_force <= 0.0:
+        return 0, 0.0
+    if f == 0.0:
+        return 2, 0.0
+    s = w - 0.5 * om
+    if abs(s) > 1e-12 * max(1.0, abs(w)):
+        return 2, math.copysign(1.0, s)
+    t_roll = -4.0 * j * ((math.sin(th) + mu * math.cos(th)) / (1.0 + 4.0 * j))
+    if abs(t_roll) <= f * n_force:
+        return 1, 0.0
+    return 2, -math.copysign(1.0, t_roll)
+
+
+@njit(cache=True)
+def _zeno_contact(x, y, vx, vy, om, lam, mu, f, j, zeno, grains, nt, out):
+    """integrator._zeno_contact: True if a contact phase starts here (Zeno rule).
+
+    A touched grain with |r'| <= zeno_velocity on which :func:`_contact_mode` finds a
+    contact (N > 0) is one, unless the grain moves along it into the other grain of a
+    hollow. ``out`` gets (grain, mode, sigma, 1 if r' != 0 (a Zeno cut), w u_t).
     """
     for k in range(nt):
         m = grains[k]
@@ -200,7 +229,11 @@ def _zeno_contact(x, y, vx, vy, lam, mu, zeno, grains, nt):
             w = vx * c + vy * (-s)
             if nt == 2 and ((th > 0 and w > 0) or (th < 0 and w < 0)):
                 continue
-            if not math.cos(th) - mu * math.sin(th) - w * w <= 0.0:  # N > 0 (or NaN)
+            mode, sigma = _contact_mode(th, w, om, mu, f, j)
+            if mode != 0:
+                out[0], out[1], out[2] = m, mode, sigma
+                out[3] = 1.0 if rd != 0.0 else 0.0
+                out[4], out[5] = w * c, w * (-s)
                 return True
     return False
 
@@ -217,8 +250,10 @@ def bounce_kernel(
     that has one, rather than run on past a stop); ``n_events`` the events recorded so
     far, ``max_events`` their cap; ``t_last``, ``still`` the stall guard's clock and
     count. Events go to ``ev`` (EV_COLS columns; ``ev_seg[k]``: flights recorded before
-    event k) and flights to ``seg`` (SEG_COLS columns). ``st`` is overwritten with the
-    state at return.
+    event k) and flights to ``seg`` (SEG_COLS columns). ``st`` (ST_SIZE) is overwritten
+    with the state at return, and with code CONTACT the contact phase the Zeno rule
+    starts (after the collisions of that pass): grain, mode (1 roll, 2 slide), slip sign,
+    and 1 if it cut a nonzero r'.
 
     Returns (code, events written, flights written, leaving, t_last, still).
     """
@@ -228,6 +263,7 @@ def bounce_kernel(
     t, x, y, vx, vy, om = st[0], st[1], st[2], st[3], st[4], st[5]
     ev_cap, seg_cap = ev.shape[0], seg.shape[0]
     grains = np.empty(3, dtype=np.int64)
+    zc = np.empty(6)
     n_ev, n_seg = 0, 0
     code = HANDBACK
     while True:
@@ -275,9 +311,14 @@ def bounce_kernel(
                     vx, vy = 0.0, 0.0
                     done = True
                     break
-            # not done: no end, or no room; rest in a hollow, Zeno contact: Python's
+            # not done: no end, or no room; rest in a hollow: the Python loop's
             ok = done and not (nt == 2 and py_hypot(vx, vy) < rest)
-            ok = ok and not _zeno_contact(x, y, vx, vy, lam, mu, zeno, grains, nt)
+            if ok and _zeno_contact(x, y, vx, vy, om, lam, mu, f, j, zeno, grains, nt, zc):
+                vx, vy = zc[4], zc[5]  # on the circle: r' := 0, v = w u_t
+                st[6], st[7], st[8], st[9] = zc[0], zc[1], zc[2], zc[3]
+                t_last, still = new_t_last, new_still
+                code = CONTACT
+                break
         if ok and nt > 2:
             ok = False  # next_impact raises: let the Python loop do it
         if not ok:  # roll the pass back: the Python loop redoes it from its start

@@ -8,7 +8,10 @@ Solves the seed's eq. (2) (Andreotti 2007, EPL 79, 34001) as a hybrid system:
   :mod:`core_grain.rolling` as the reference and where the closed forms decline);
 * collisions are instantaneous maps with restitution e and the Coulomb impulse
   (:mod:`core_grain.contact`); a grain reaching a hollow collides with the next grain
-  (binary collisions only).
+  (binary collisions only);
+* stretches of collisions and flights run in compiled code
+  (:mod:`core_grain.bounce_kernel`), event for event the Python loop's (``compiled=False``
+  runs that loop, the reference).
 
 Two thresholds end what would otherwise be an infinite sequence of events, both
 documented and exposed as parameters:
@@ -407,7 +410,7 @@ def _loop(run: _Run, state: State, t_end: float) -> str:
     t_last, still = state[0], 0  # steps in a row that have not advanced the clock
     while status is None:
         if contact is None and run.kernel is not None:
-            status, state, leaving, t_last, still = _free_stretch(
+            status, state, contact, leaving, t_last, still = _free_stretch(
                 run, state, leaving, t_end, t_last, still
             )
             if status is not None:
@@ -439,7 +442,7 @@ def _loop(run: _Run, state: State, t_end: float) -> str:
 
 def _free_stretch(
     run: _Run, state: State, leaving: int | None, t_end: float, t_last: float, still: int
-) -> tuple[str | None, State, int | None, float, int]:
+) -> tuple[str | None, State, Contact | None, int | None, float, int]:
     """Free passes of :func:`_loop` (collisions, then a flight) in compiled code.
 
     :func:`core_grain.bounce_kernel.bounce_kernel` runs passes from ``state`` until the
@@ -447,8 +450,9 @@ def _free_stretch(
     t_end; its events and flights are replayed here into Event and Segment objects, in
     order, calling the stop condition on each event; a stop at event k truncates the
     stretch there (the state after event k is the event's). Returns (status: None,
-    "completed" or "stopped"; state; leaving; the stall guard's t_last and still), at
-    the start of a pass the Python loop then does itself.
+    "completed" or "stopped"; state; the contact phase the Zeno rule starts, or None;
+    leaving; the stall guard's t_last and still), at the start of a pass the Python
+    loop then does itself.
     """
     bk = run.kernel
     p = run.p
@@ -456,7 +460,8 @@ def _free_stretch(
     prm[bk.P_MU], prm[bk.P_E], prm[bk.P_F], prm[bk.P_J], prm[bk.P_LAM] = p.mu, p.e, p.f, p.j, p.lam
     prm[bk.P_ZENO], prm[bk.P_REST] = run.zeno, run.rest_speed
     prm[bk.P_RULE], prm[bk.P_TEND] = bk.RULE_CODES[run.rule], t_end
-    st = np.array(state, dtype=float)
+    st = np.zeros(bk.ST_SIZE)
+    st[:6] = state
     none = flight._NONE
     while True:
         # collisions the stop condition ignores (it says so): the kernel runs past them
@@ -481,16 +486,23 @@ def _free_stretch(
         leaving = None if lv == none else int(lv)
         stopped = _replay(run, ev[:n_ev].tolist(), ev_seg[:n_ev].tolist(), seg[:n_seg].tolist())
         if stopped is not None:
-            return "stopped", stopped, None, t_last, still
-        state = tuple(st.tolist())
+            return "stopped", stopped, None, None, t_last, still
+        state = tuple(st[:6].tolist())
         if code == bk.COMPLETED:
-            return "completed", state, None, t_last, still
+            return "completed", state, None, None, t_last, still
         if code == bk.LOUD:
             continue
+        if code == bk.CONTACT:
+            grain, mode, sigma, cut = st[6:].tolist()
+            run.counts["zeno_cuts"] += int(cut)
+            return None, state, (int(grain), _KERNEL_MODES[int(mode)], sigma), None, t_last, still
         if code != bk.FULL:
-            return None, state, leaving, t_last, still
+            return None, state, None, leaving, t_last, still
         if len(ev) < _BATCH_MAX:  # a long stretch: larger batches
             run.buffers = _buffers(bk, 4 * len(ev))
+
+
+_KERNEL_MODES = {1: ROLL, 2: SLIDE}  # bounce_kernel's contact mode codes
 
 
 def _quiet(stop) -> tuple[float, float]:

@@ -182,7 +182,8 @@ def test_kernel_stall_guard_and_cap_hand_back():
     prm[bk.P_ZENO], prm[bk.P_REST], prm[bk.P_TEND] = 1e-9, 1e-6, 10.0
     prm[bk.P_QLO], prm[bk.P_QHI] = -math.inf, math.inf  # no stop condition
     ev, ev_seg, seg = integ._buffers(bk, 256)
-    start = np.array([1.0, 0.3, 5.0, 0.1, 0.0, 0.0])
+    start = np.zeros(bk.ST_SIZE)
+    start[:6] = [1.0, 0.3, 5.0, 0.1, 0.0, 0.0]
     for n_events, still in ((0, integ._STALL_STEPS), (100, 0)):
         st = start.copy()
         out = bk.bounce_kernel(st, _NONE, prm, n_events, 100, 1.0, still, 10_000, ev, ev_seg, seg)
@@ -296,3 +297,26 @@ def test_record_false_and_quiet_grains(compiled):
             assert skipped
             assert all(ev.kind == "collision" for ev in skipped)
         assert news
+
+
+def test_kernel_starts_a_zeno_contact():
+    """At e = 0 a collision leaves r' = 0: the Zeno rule starts a contact phase, which the
+    kernel reports (code CONTACT) with the collision kept, as integrator._impact does."""
+    from core_grain import bounce_kernel as bk
+    from core_grain.flight_kernel import _NONE
+
+    p = GrainParams(mu=0.3, e=0.0, f=0.0)
+    prm = np.zeros(bk.N_PARAMS)
+    prm[bk.P_MU], prm[bk.P_E], prm[bk.P_J], prm[bk.P_LAM] = p.mu, p.e, p.j, p.lam
+    prm[bk.P_ZENO], prm[bk.P_REST], prm[bk.P_TEND] = 1e-9, 1e-6, 10.0
+    prm[bk.P_QLO], prm[bk.P_QHI] = -math.inf, math.inf
+    ev, ev_seg, seg = integ._buffers(bk, 256)
+    st = np.zeros(bk.ST_SIZE)
+    th = 0.2  # on grain 0, falling onto it
+    st[:6] = [1.0, math.sin(th), math.cos(th), 0.3, -0.5, 0.0]
+    out = bk.bounce_kernel(st, _NONE, prm, 0, 10**6, 0.0, 0, 10_000, ev, ev_seg, seg)
+    assert out[:3] == (bk.CONTACT, 1, 0)
+    assert st[6:9].tolist() == [0.0, 2.0, 0.0]  # grain 0, frictionless slide
+    assert (ev[0, 4] * math.sin(th) + ev[0, 5] * math.cos(th)) == pytest.approx(0.0, abs=1e-15)
+    tr = simulate(p, *st[1:6].tolist(), t_end=1.0)  # and the run from there slides
+    assert tr.segments[0].kind == "slide"
