@@ -38,13 +38,14 @@ tan(alpha) > mu_d(h); a layer at rest starts only if tan(alpha) > mu_s(h)
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from continuum.flows.checks import check_alpha, check_grid, check_n_eff, check_positive
+from continuum.laws.nonlocal_threshold import AnyThreshold, local_inertial_number
 from continuum.laws.rheology import FrictionLaw
 from continuum.laws.thickness import AnyThickness, bind_thickness, law_at_thickness
 from continuum.material import GLASS_BEADS, Material
@@ -178,6 +179,13 @@ class InclineResult:
         "product" (exact for uniform I) or "trapezoid" (for convergence studies).
     status : {"ok", "no_steady_state"}
     message : str
+    threshold : local threshold profile or None
+        mu_s(z), mu_d(z) of :mod:`continuum.laws.nonlocal_threshold`; with it mu_s_h, mu_d_h
+        are the layer's minima (its start and stop thresholds) and ``i_flow`` the
+        largest I in the layer.
+    z_interfaces : tuple of float
+        Heights (m) where mu_d(z) = tan(alpha) (static/flowing interfaces; with
+        ``boundaries="walls"`` also the mid-depth kink h/2); empty without threshold.
     """
 
     alpha_deg: float
@@ -206,6 +214,8 @@ class InclineResult:
     quadrature: str
     status: str
     message: str
+    threshold: AnyThreshold | None = field(default=None, repr=False)
+    z_interfaces: tuple[float, ...] = ()
 
     @property
     def bistable(self) -> bool:
@@ -426,6 +436,7 @@ def velocity_profile(
     material: Material,
     n_eff: float,
     quadrature: Literal["product", "trapezoid"] = "product",
+    i_cell_mean: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], float]:
     r"""Velocity :math:`u(z) = \int_0^z \dot\gamma\,dz'` (m/s) and its depth average.
 
@@ -438,13 +449,16 @@ def velocity_profile(
     linear in z (:func:`sqrt_linear_cell_integrals`), for u and for its mean;
     exact when I is uniform, second order otherwise. "trapezoid": the plain rule
     on gamma_dot and on u (first order at a hydrostatic surface, where
-    gamma_dot ~ sqrt(h - z)).
+    gamma_dot ~ sqrt(h - z)). ``i_cell_mean`` (one value per cell) replaces the
+    product rule's cell mean of I, (I_k + I_k+1) / 2, e.g. by a Gauss mean when I
+    varies inside a cell faster than its nodes show.
     """
     dz = np.diff(z)
     depth = float(z[-1] - z[0])
     if quadrature == "product":
         single, double = sqrt_linear_cell_integrals(p, dz)
-        i_cell = 0.5 * (i[:-1] + i[1:]) * _rate_scale(material, n_eff)
+        i_mean = 0.5 * (i[:-1] + i[1:]) if i_cell_mean is None else i_cell_mean
+        i_cell = i_mean * _rate_scale(material, n_eff)
         u = np.concatenate(([0.0], np.cumsum(i_cell * single)))
         return u, float(np.sum(u[:-1] * dz + i_cell * double)) / depth
     gdot = shear_rate(i, p, material, n_eff)
@@ -549,6 +563,7 @@ def solve_incline(
     z: ArrayLike | None = None,
     n_points: int = 201,
     quadrature: Literal["product", "trapezoid"] = "product",
+    threshold: AnyThreshold | None = None,
 ) -> InclineResult:
     """Steady uniform flow of a layer of thickness h on a slope alpha_deg.
 
@@ -582,6 +597,14 @@ def solve_incline(
         Cell rule for u = int gamma_dot dz: "product" integrates sqrt(P) exactly
         (exact for the uniform I of the incline); "trapezoid" is the plain rule,
         kept to show the convergence the product rule avoids.
+    threshold : local threshold profile or None
+        mu_s(z), mu_d(z) = kappa mu_s(z) inside the layer
+        (:mod:`continuum.laws.nonlocal_threshold`), instead of one threshold for the whole
+        layer; exclusive with ``thickness``. The layer flows where
+        tan(alpha) > mu_d(z), with I(z) from the law at the local threshold, and
+        stops when no depth can flow. The static/flowing interfaces are added to
+        the integration grid; with a varying I(z) u_surface and u_mean then
+        depend on the grid (second order, docs/continuum.md).
 
     Returns
     -------
@@ -595,6 +618,13 @@ def solve_incline(
     alpha_deg, h, n_eff, zu = _check_incline_inputs(
         alpha_deg, h, n_eff, pressure, quadrature, material, z, n_points
     )
+    if threshold is not None:
+        if thickness is not None:
+            msg = "thickness and threshold are exclusive: give one threshold model"
+            raise ValueError(msg)
+        return _solve_with_threshold(
+            alpha_deg, h, law, material, threshold, n_eff, pressure, zu, quadrature
+        )
     from_rest, from_flow, mu_s_h, mu_d_h, law_h = incline_states(alpha_deg, h, law, thickness)
     t = math.tan(math.radians(alpha_deg))  # = tau / P at every depth
     common = {
@@ -629,6 +659,106 @@ def solve_incline(
     on_user = np.searchsorted(zi, zu)
     profiles = (u[on_user], gdot[on_user], i_nodes[on_user])
     return _flowing_result(common, profiles, float(i_nodes[0]), float(u[-1]), u_mean)
+
+
+# Gauss-Legendre nodes and weights on [0, 1] for the cell means of I(z).
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
+_GL_X, _GL_W = 0.5 * (_GL_X + 1.0), 0.5 * _GL_W
+
+
+def threshold_states(
+    alpha_deg: float, h: float, law: FrictionLaw, threshold: AnyThreshold
+) -> tuple[State, State, float, float, FrictionLaw | None]:
+    """(state_from_rest, state_from_flow, min mu_s, min mu_d, law at the weakest depth).
+
+    A flowing layer stops when no depth can flow, tan(alpha) <= min_z mu_d(z); a
+    layer at rest starts when tan(alpha) > min_z mu_s(z); it accelerates when
+    tan(alpha) reaches mu_max of the law at its weakest depth
+    (continuum.laws.nonlocal_threshold, "Arrest and start criteria").
+    """
+    t = math.tan(math.radians(check_alpha(alpha_deg)))
+    h = check_positive("h", h, "m")
+    mu_d_h = threshold.layer_mu_d(h)
+    mu_s_h = threshold.layer_mu_s(h)
+    try:
+        law_h: FrictionLaw | None = law.with_threshold(mu_d_h)
+    except ValueError:
+        law_h = None
+    from_rest, from_flow = layer_states(t, mu_s_h, mu_d_h, law_h)
+    return from_rest, from_flow, mu_s_h, mu_d_h, law_h
+
+
+def _cell_mean_inertial_number(
+    zi: NDArray[np.float64], h: float, t: float, law: FrictionLaw, threshold: AnyThreshold
+) -> NDArray[np.float64]:
+    """Mean of I(z) over each cell of zi by 4-point Gauss-Legendre (dimensionless).
+
+    The interfaces are nodes of zi, so I(z) is smooth inside every cell; the Gauss
+    mean sees a threshold that decays within a cell, which the nodes alone miss.
+    """
+    pts = zi[:-1, None] + np.diff(zi)[:, None] * _GL_X[None, :]
+    i_pts = local_inertial_number(law, t, threshold.mu_d(pts, h))
+    return np.asarray(i_pts @ _GL_W, dtype=float)
+
+
+def _solve_with_threshold(
+    alpha_deg: float,
+    h: float,
+    law: FrictionLaw,
+    material: Material,
+    threshold: AnyThreshold,
+    n_eff: float,
+    pressure: PressureModel,
+    zu: NDArray[np.float64],
+    quadrature: Literal["product", "trapezoid"],
+) -> InclineResult:
+    """solve_incline with a local threshold profile mu_d(z) (continuum.laws.nonlocal_threshold)."""
+    from_rest, from_flow, mu_s_h, mu_d_h, law_h = threshold_states(alpha_deg, h, law, threshold)
+    t = math.tan(math.radians(alpha_deg))
+    faces = threshold.interfaces(h, t)
+    common = {
+        "alpha_deg": alpha_deg,
+        "h": h,
+        "pressure": pressure,
+        "n_eff": n_eff,
+        "material": material,
+        "law": law_h,
+        "mu_s_h": mu_s_h,
+        "mu_d_h": mu_d_h,
+        "state": from_flow,
+        "state_from_rest": from_rest,
+        "state_from_flow": from_flow,
+        "z": zu,
+        "P": pressure_profile(zu, alpha_deg, h, material, pressure),
+        "tau": shear_stress_profile(zu, alpha_deg, h, material, pressure),
+        "mu": np.full(zu.shape, t),
+        "quadrature": quadrature,
+        "threshold": threshold,
+        "z_interfaces": tuple(float(x) for x in faces),
+    }
+    if from_flow == "accelerating":
+        return _accelerating_result(common, t)
+    if from_flow == "static":
+        return _static_result(common, t)
+    zi = np.union1d(integration_grid(zu, h), faces)
+    p = np.clip(pressure_profile(zi, alpha_deg, h, material, pressure), 0.0, None)
+    i_nodes = local_inertial_number(law, t, threshold.mu_d(zi, h))
+    i_mean = _cell_mean_inertial_number(zi, h, t, law, threshold)
+    u, u_mean = velocity_profile(zi, p, i_nodes, material, n_eff, quadrature, i_mean)
+    gdot = shear_rate(i_nodes, p, material, n_eff)
+    on_user = np.searchsorted(zi, zu)
+    i_max = float(np.max(i_nodes))
+    res = _flowing_result(
+        common, (u[on_user], gdot[on_user], i_nodes[on_user]), i_max, float(u[-1]), u_mean
+    )
+    static = ", ".join(f"{x:.6g}" for x in faces) or "none"
+    return replace(
+        res,
+        message=(
+            f"steady flow with a local threshold: static where mu_d(z) >= tan(alpha)="
+            f"{t:.6g}, interfaces z = {static} m; largest I={i_max:.6g}"
+        ),
+    )
 
 
 @dataclass(frozen=True)
@@ -702,11 +832,16 @@ def flow_rule(
     *,
     n_eff: float = 1.0,
     pressure: PressureModel = "modified",
+    threshold: AnyThreshold | None = None,
+    n_points: int = 401,
 ) -> FlowRule:
     """Fr = u_mean / sqrt(g h cos alpha) for every (alpha, h) pair (Pouliquen 1999 flow rule).
 
     ``h`` is either a 1D array of thicknesses (m) shared by all slopes or an
-    array of shape (n_alpha, n_h).
+    array of shape (n_alpha, n_h). With a local ``threshold`` profile
+    (``thickness`` must then be None) h_stop is the profile's and each layer is
+    integrated on ``n_points`` uniform points plus its interfaces; without it the
+    uniform I makes two points exact.
     """
     a = np.atleast_1d(np.asarray(alpha_deg, dtype=float))
     hh = np.asarray(h, dtype=float)
@@ -714,8 +849,12 @@ def flow_rule(
     if hh.shape[0] != a.size:
         msg = f"h has shape {hh.shape}; expected (n_h,) or ({a.size}, n_h)"
         raise ValueError(msg)
+    if threshold is not None and thickness is not None:
+        msg = "thickness and threshold are exclusive: give one threshold model"
+        raise ValueError(msg)
     th = bind_thickness(thickness, law)
-    hs = np.broadcast_to(th.h_stop(a)[:, None], hh.shape)
+    hs_a = th.h_stop(a) if threshold is None else threshold.h_stop(a)
+    hs = np.broadcast_to(hs_a[:, None], hh.shape)
     fr = np.zeros(hh.shape)
     i_fl = np.zeros(hh.shape)
     state = np.empty(hh.shape, dtype="<U12")
@@ -726,10 +865,12 @@ def flow_rule(
                 float(hij),
                 law,
                 material,
-                thickness=th,
+                thickness=th if threshold is None else None,
                 n_eff=n_eff,
                 pressure=pressure,
-                z=[0.0, float(hij)],
+                z=[0.0, float(hij)] if threshold is None else None,
+                n_points=n_points,
+                threshold=threshold,
             )
             state[i, j] = r.state
             fr[i, j] = np.inf if r.froude is None else r.froude
