@@ -238,3 +238,28 @@ def test_walls_give_a_static_lid_riding_on_the_flow():
     # the laws of the module: JopLaw and ExponentialLaw are the vectorised ones
     assert isinstance(JOP_GLASS_BEADS, JopLaw)
     assert isinstance(EXPONENTIAL_ILLUSTRATIVE, ExponentialLaw)
+
+
+def test_flow_rule_uniform_closed_form_and_local_threshold_slower():
+    # uniform threshold tan theta_1, hydrostatic: Fr = (2/5) sqrt(phi) I_0 (L/d) h/h_stop^FP
+    # at every slope, since I h_stop = I_0 L for the Jop law (Jop et al. 2005)
+    alphas = np.array([22.0, 26.0, 30.0])
+    ratios = np.array([1.5, 5.0, 20.0])
+    h = FP.h_stop(alphas)[:, None] * ratios[None, :]
+    uni = flow_rule(alphas, h, JOP_GLASS_BEADS, None, MAT, pressure="hydrostatic")
+    beta = 0.4 * math.sqrt(MAT.phi) * JOP_GLASS_BEADS.i0 * L / D
+    np.testing.assert_allclose(uni.froude, beta * ratios[None, :] * np.ones((3, 1)), rtol=1e-10)
+    # a local threshold >= the uniform one at every depth can only slow the layer down
+    loc = flow_rule(
+        alphas,
+        h,
+        JOP_GLASS_BEADS,
+        None,
+        MAT,
+        pressure="hydrostatic",
+        threshold=CalibratedThreshold(FP),
+        n_points=201,
+    )
+    np.testing.assert_allclose(loc.h_over_h_stop, np.ones((3, 1)) * ratios, rtol=1e-12)
+    assert np.all(loc.froude > 0.0)
+    assert np.all(loc.froude < uni.froude)
