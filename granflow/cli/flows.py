@@ -30,11 +30,13 @@ from granflow.cli.checks import check_count
 from granflow.cli.options import (
     add_law_options,
     add_material_options,
+    add_nonlocal_options,
     add_output_options,
     add_shear_cell_options,
     add_thickness_options,
     law_from_args,
     material_from_args,
+    nonlocal_from_args,
     thickness_from_args,
 )
 from granflow.cli.output import DIMENSIONLESS, echo, emit_json
@@ -63,6 +65,10 @@ def _law_units(law: dict[str, Any] | None) -> dict[str, str]:
 def incline_json(r, args: argparse.Namespace) -> dict[str, Any]:  # type: ignore[no-untyped-def]
     """``incline --json``: the steady layer (SI), the inertial number spelled ``i``."""
     out = {("i" if k == "I" else k): v for k, v in r.to_dict().items()}
+    thr = r.threshold
+    out["nonlocal"] = "none" if thr is None else thr.boundaries
+    out["decay_length"] = getattr(thr, "decay_length", None)
+    out["z_interfaces"] = list(r.z_interfaces)
     echo_setup(out, args, ("alpha_deg", "h", "n_eff"))
     units = {("i" if k == "I" else k): u for k, u in out["units"].items()}
     units.update(
@@ -76,6 +82,8 @@ def incline_json(r, args: argparse.Namespace) -> dict[str, Any]:  # type: ignore
             "tan_alpha": DIMENSIONLESS,
             "u_surface_over_sqrt_gd": DIMENSIONLESS,
             "u_mean_over_sqrt_gd": DIMENSIONLESS,
+            "decay_length": "m",
+            "z_interfaces": "m",
         }
     )
     out["units"] = units
@@ -171,6 +179,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_material_options(p)
     add_law_options(p)
     add_thickness_options(p)
+    add_nonlocal_options(p)
     add_output_options(p)
     p.set_defaults(func=run_incline)
 
@@ -304,8 +313,14 @@ def run_incline(args: argparse.Namespace) -> int:
     material = material_from_args(args)
     check_thick(args.h, "--h", material.d, "layer")
     law = law_from_args(args)
-    thickness = thickness_from_args(args)
-    kw = {"thickness": thickness, "n_eff": args.n_eff, "n_points": args.n_points}
+    threshold = nonlocal_from_args(args, material.d)
+    thickness = None if threshold is not None else thickness_from_args(args)
+    kw = {
+        "thickness": thickness,
+        "threshold": threshold,
+        "n_eff": args.n_eff,
+        "n_points": args.n_points,
+    }
     r = solve_incline(args.alpha, args.h, law, material, pressure=args.pressure, **kw)
     if args.csv:
         _write_columns(args.csv, r.columns())

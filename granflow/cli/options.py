@@ -18,7 +18,9 @@ Inconsistent combinations raise :class:`granflow.cli.UsageError` (exit status 2)
 from __future__ import annotations
 
 import argparse
+import math
 
+from continuum.laws.nonlocal_threshold import CalibratedThreshold, ExponentialThreshold
 from continuum.laws.rheology import ExponentialLaw, FrictionLaw, JopLaw
 from continuum.laws.thickness import (
     AnyThickness,
@@ -236,6 +238,68 @@ def thickness_from_args(args: argparse.Namespace) -> AnyThickness | None:
     if args.kappa is not None:
         return NoThickness(kappa=kappa)
     return None
+
+
+def add_nonlocal_options(parser: argparse.ArgumentParser) -> None:
+    """--nonlocal, --decay-length: a local threshold profile mu_s(z) (issue 14)."""
+    g = parser.add_argument_group(
+        "local threshold mu_s(zeta), mu_d = kappa mu_s, zeta the distance to the boundary "
+        "(default: none)"
+    )
+    g.add_argument(
+        "--nonlocal",
+        choices=("none", "base", "walls"),
+        default="none",
+        help="distance to the rough base, or to the nearest of base and free surface; "
+        "with a thickness curve and no --decay-length the profile is calibrated on it "
+        "(default none)",
+    )
+    g.add_argument(
+        "--decay-length",
+        type=float,
+        metavar="LAMBDA",
+        help="decay length in grain diameters (>= 0) of mu_d(zeta) = tan th1 + "
+        "(tan th2 - tan th1) exp(-zeta/lambda); needs --theta-1, --theta-2",
+    )
+
+
+def nonlocal_from_args(
+    args: argparse.Namespace, d: float
+) -> ExponentialThreshold | CalibratedThreshold | None:
+    """The local threshold profile of the options, or None (``--nonlocal none``)."""
+    mode = getattr(args, "nonlocal", "none")
+    lam = getattr(args, "decay_length", None)
+    if mode == "none":
+        if lam is not None:
+            msg = "--decay-length needs --nonlocal base or --nonlocal walls"
+            raise UsageError(msg)
+        return None
+    if lam is not None:
+        if not (math.isfinite(lam) and lam >= 0.0):
+            msg = f"--decay-length={lam!r} is out of range: it must be finite and >= 0 (d)"
+            raise UsageError(msg)
+        if args.theta_1 is None or args.theta_2 is None:
+            msg = "--decay-length needs --theta-1 and --theta-2 (mu_d far from and at the wall)"
+            raise UsageError(msg)
+        if args.thickness_l is not None or args.thickness_data is not None:
+            msg = "--decay-length excludes --thickness-l and --thickness-data"
+            raise UsageError(msg)
+        if not 0.0 < args.theta_1 < args.theta_2 < 90.0:
+            msg = "--theta-1, --theta-2 must satisfy 0 < theta_1 < theta_2 < 90 (deg)"
+            raise UsageError(msg)
+        kappa = _kappa(args)
+        t1, t2 = (math.tan(math.radians(x)) for x in (args.theta_1, args.theta_2))
+        if (args.thickness_curve or "stop") == "stop":  # the angles give mu_d
+            t1, t2 = t1 / kappa, t2 / kappa
+        return ExponentialThreshold.from_diameters(t1, t2 - t1, lam, d, kappa, mode)
+    curve = thickness_from_args(args)
+    if curve is None or isinstance(curve, NoThickness):
+        msg = (
+            f"--nonlocal {mode} needs a thickness curve to calibrate on "
+            "(--theta-1/--theta-2/--thickness-l or --thickness-data) or --decay-length"
+        )
+        raise UsageError(msg)
+    return CalibratedThreshold(curve, mode)
 
 
 def add_shear_cell_options(parser: argparse.ArgumentParser) -> None:

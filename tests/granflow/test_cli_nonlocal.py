@@ -1,0 +1,79 @@
+"""``granflow incline --nonlocal none|base|walls [--decay-length L]`` (issue 14)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from continuum.flows.incline import solve_incline
+from continuum.laws.nonlocal_threshold import CalibratedThreshold, ExponentialThreshold
+from continuum.laws.thickness import ForterrePouliquen
+from continuum.material import JOP_GLASS_BEADS, Material
+
+CURVE = ["--theta-1", "20.9", "--theta-2", "32.76"]
+BASE = ["incline", "--alpha", "25", "--h", "0.005"]
+
+
+def run_json(capsys, argv):
+    from granflow.cli import main
+
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+@pytest.mark.parametrize("mode", ["base", "walls"])
+def test_calibrated_profile_json_matches_api(mode, capsys):
+    argv = [*BASE, *CURVE, "--thickness-l", "0.000825", "--nonlocal", mode, "--json"]
+    out = run_json(capsys, argv)
+    prof = CalibratedThreshold(ForterrePouliquen(20.9, 32.76, 0.000825), mode)
+    r = solve_incline(25.0, 0.005, JOP_GLASS_BEADS, Material(), threshold=prof)
+    assert out["nonlocal"] == mode
+    assert out["decay_length"] is None
+    assert out["z_interfaces"] == pytest.approx(list(r.z_interfaces), rel=1e-14)
+    assert out["u_mean"] == pytest.approx(r.u_mean, rel=1e-14)
+    assert out["froude"] == pytest.approx(r.froude, rel=1e-14)
+
+
+def test_decay_length_in_grain_diameters(capsys):
+    out = run_json(capsys, [*BASE, *CURVE, "--nonlocal", "base", "--decay-length", "3", "--json"])
+    t1, t2 = (math.tan(math.radians(x)) for x in (20.9, 32.76))
+    prof = ExponentialThreshold(t1, t2 - t1, 3 * 5e-4)
+    r = solve_incline(25.0, 0.005, JOP_GLASS_BEADS, Material(), threshold=prof)
+    assert out["decay_length"] == pytest.approx(1.5e-3, rel=1e-14)
+    assert out["u_surface"] == pytest.approx(r.u_surface, rel=1e-14)
+    assert out["z_interfaces"] == pytest.approx(list(r.z_interfaces), rel=1e-14)
+
+
+def test_none_is_todays_json(capsys):
+    a = run_json(capsys, [*BASE, "--json"])
+    b = run_json(capsys, [*BASE, "--nonlocal", "none", "--json"])
+    assert a == b
+    assert a["nonlocal"] == "none"
+    assert a["z_interfaces"] == []
+
+
+@pytest.mark.parametrize(
+    ("extra", "word"),
+    [
+        (["--nonlocal", "base", *CURVE, "--decay-length", "-1"], "--decay-length"),
+        (["--nonlocal", "base", *CURVE, "--decay-length", "nan"], "--decay-length"),
+        (["--decay-length", "2"], "--decay-length"),
+        (["--nonlocal", "base"], "--nonlocal"),
+        (["--nonlocal", "walls", "--decay-length", "2"], "--theta-1"),
+        (["--nonlocal", "top"], "--nonlocal"),
+    ],
+)
+def test_errors_one_line_status_2(extra, word, capsys):
+    from granflow.cli import main
+
+    try:
+        status = main([*BASE, *extra])
+    except SystemExit as exc:  # argparse errors (a bad choice)
+        status = exc.code
+    assert status == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err
+    assert word in err
+    assert "Traceback" not in err
