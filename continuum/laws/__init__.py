@@ -6,6 +6,9 @@
   :func:`inertial_number` I = gamma_dot d sqrt(rho_p / P);
 * thickness laws mu_s(h), mu_d(h) = kappa mu_s(h): :class:`ForterrePouliquen`,
   :class:`PouliquenExponential`, :class:`TabulatedThickness`, :class:`NoThickness`;
+* local threshold profiles mu_s(zeta), mu_d(zeta) = kappa mu_s(zeta), zeta the distance
+  to the boundary (the seed's "Non-local effects"): :class:`ExponentialThreshold`,
+  :class:`CalibratedThreshold`, :func:`local_inertial_number`;
 * the law derived from the single grain: :func:`exponential_law_from_grain`;
 * weighted fits of a law to mu(I) data: :func:`fit_law` -> :class:`FitResult`.
 """
@@ -24,6 +27,10 @@ _WHERE = {
     "PouliquenExponential": ".thickness",
     "TabulatedThickness": ".thickness",
     "NoThickness": ".thickness",
+    "ThresholdProfile": ".nonlocal_threshold",
+    "ExponentialThreshold": ".nonlocal_threshold",
+    "CalibratedThreshold": ".nonlocal_threshold",
+    "local_inertial_number": ".nonlocal_threshold",
     "exponential_law_from_grain": ".from_grain",
     "GrainLawReport": ".from_grain",
     "fit_law": ".fitting",
