@@ -263,3 +263,30 @@ def test_flow_rule_uniform_closed_form_and_local_threshold_slower():
     np.testing.assert_allclose(loc.h_over_h_stop, np.ones((3, 1)) * ratios, rtol=1e-12)
     assert np.all(loc.froude > 0.0)
     assert np.all(loc.froude < uni.froude)
+
+
+@pytest.mark.parametrize("boundaries", ["base", "walls"])
+def test_start_criterion_and_hysteresis(boundaries):
+    # stop curve with kappa = 0.8: mu_s = mu_d / kappa, so h_start > h_stop (bistable band)
+    curve = ForterrePouliquen(T1, T2, L, curve="stop", kappa=0.8)
+    prof = CalibratedThreshold(curve, boundaries)
+    alpha = 27.0
+    t = tand(alpha)
+
+    def starts(h):
+        z = np.linspace(0.0, h, 4001)
+        return bool(np.any(prof.mu_s(z, h) < t))
+
+    lo, hi = 0.0, 100 * D
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if starts(mid) else (mid, hi)
+    h_start = float(curve.h_start(alpha))
+    assert 0.5 * (lo + hi) == pytest.approx(h_start, rel=1e-2)
+    h_stop = float(prof.h_stop(alpha))
+    assert h_stop < h_start
+    mid_band = solve_incline(alpha, 0.5 * (h_stop + h_start), JOP_GLASS_BEADS, MAT, threshold=prof)
+    assert (mid_band.state_from_rest, mid_band.state_from_flow) == ("static", "flowing")
+    assert mid_band.bistable
+    thick = solve_incline(alpha, 1.01 * h_start, JOP_GLASS_BEADS, MAT, threshold=prof)
+    assert thick.state_from_rest == "flowing"
