@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from continuum.flows.incline import flow_rule, solve_incline, threshold_curves
+from continuum.flows.incline import ThresholdCurves, flow_rule, solve_incline, threshold_curves
 from continuum.flows.shear import band_thickness_curve, solve_shear
 from continuum.laws.thickness import AnyThickness, bind_thickness
 from granflow.cli import UsageError
@@ -226,6 +226,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_material_options(q)
     add_law_options(q)
     add_thickness_options(q)
+    add_nonlocal_options(q)
     add_output_options(q)
     _set_help(
         q,
@@ -429,13 +430,19 @@ def hstop_flow_rule(
     thickness: AnyThickness,
     material: Any,
     args: argparse.Namespace,
+    threshold: Any = None,
 ) -> Any:
     """The flow rule Fr(h/h_stop) on the grid ``rule_alphas`` x ``ratios``.
 
-    Raises UsageError if h_stop is not finite and > 0 at one of the slopes (no layer
-    thickness h/h_stop exists there).
+    With a local ``threshold`` profile (``--nonlocal``) h_stop and the profiles are
+    the profile's and ``thickness`` is not used. Raises UsageError if h_stop is not
+    finite and > 0 at one of the slopes (no layer thickness h/h_stop exists there).
     """
-    hs = bind_thickness(thickness, law).h_stop(rule_alphas)
+    if threshold is not None:
+        hs = threshold.h_stop(rule_alphas)
+        thickness = None
+    else:
+        hs = bind_thickness(thickness, law).h_stop(rule_alphas)
     if np.any(~np.isfinite(hs)) or np.any(hs <= 0):
         msg = f"h_stop is not finite and > 0 at every --rule-alphas {rule_alphas.tolist()}"
         raise UsageError(msg)
@@ -447,6 +454,7 @@ def hstop_flow_rule(
         material,
         n_eff=args.n_eff,
         pressure=args.pressure,
+        threshold=threshold,
     )
 
 
@@ -512,6 +520,7 @@ def hstop_json(
             "pressure": rule.pressure,
         },
         "n_eff": echo(args.n_eff),
+        "nonlocal": getattr(args, "nonlocal_mode", "none"),
         "units": copy.deepcopy(HSTOP_UNITS),
     }
     if args.plot:
@@ -555,10 +564,17 @@ def run_hstop(args: argparse.Namespace) -> int:
     ratios = rule_ratios(args.rule_ratios)
     material = material_from_args(args)
     law = law_from_args(args)
-    thickness = require_thickness(thickness_from_args(args))
-    curves = threshold_curves(alphas, law, thickness, material)
+    threshold = nonlocal_from_args(args, material.d)
+    if threshold is None:
+        thickness: AnyThickness | None = require_thickness(thickness_from_args(args))
+        curves = threshold_curves(alphas, law, thickness, material)
+    else:  # the local profile's own curves (continuum.laws.nonlocal_threshold)
+        thickness = None
+        curves = ThresholdCurves(
+            alphas, threshold.h_start(alphas), threshold.h_stop(alphas), material.d
+        )
     rule_alphas = rule_slopes(args.rule_alphas, alphas, curves.h_stop, law.mu_max)
-    rule = hstop_flow_rule(rule_alphas, ratios, law, thickness, material, args)
+    rule = hstop_flow_rule(rule_alphas, ratios, law, thickness, material, args, threshold)
     if args.csv:
         _write_columns(args.csv, hstop_columns(curves, material.d))
     if args.plot:

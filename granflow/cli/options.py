@@ -248,6 +248,7 @@ def add_nonlocal_options(parser: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--nonlocal",
+        dest="nonlocal_mode",  # "nonlocal" is a Python keyword: args.nonlocal would not parse
         choices=("none", "base", "walls"),
         default="none",
         help="distance to the rough base, or to the nearest of base and free surface; "
@@ -267,7 +268,7 @@ def nonlocal_from_args(
     args: argparse.Namespace, d: float
 ) -> ExponentialThreshold | CalibratedThreshold | None:
     """The local threshold profile of the options, or None (``--nonlocal none``)."""
-    mode = getattr(args, "nonlocal", "none")
+    mode = getattr(args, "nonlocal_mode", "none")
     lam = getattr(args, "decay_length", None)
     if mode == "none":
         if lam is not None:

@@ -131,7 +131,16 @@ def test_rule_beta_is_none_when_nothing_flows(hstop_result):
 def test_hstop_json_has_the_documented_keys(hstop_result):
     args, _material, curves, ratios, rule = hstop_result
     out = fl.hstop_json(curves, rule, ratios, 0.5, "a message", args)
-    assert list(out) == ["status", "message", "curves", "flow_rule", "n_eff", "units", "plot"]
+    assert list(out) == [
+        "status",
+        "message",
+        "curves",
+        "flow_rule",
+        "n_eff",
+        "nonlocal",
+        "units",
+        "plot",
+    ]
     assert (out["status"], out["message"], out["plot"]) == ("ok", "a message", "h.png")
     assert set(out["flow_rule"]) == {
         "alpha_deg",

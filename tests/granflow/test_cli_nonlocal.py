@@ -77,3 +77,25 @@ def test_errors_one_line_status_2(extra, word, capsys):
     assert "\n" not in err
     assert word in err
     assert "Traceback" not in err
+
+
+def test_hstop_nonlocal_flow_rule_matches_api(capsys):
+    import numpy as np
+
+    from continuum.flows.incline import flow_rule
+
+    argv = ["hstop", *CURVE, "--decay-length", "3", "--nonlocal", "base"]
+    out = run_json(capsys, [*argv, "--rule-alphas", "25", "--rule-ratios", "2,20", "--json"])
+    t1, t2 = (math.tan(math.radians(x)) for x in (20.9, 32.76))
+    prof = ExponentialThreshold(t1, t2 - t1, 3 * 5e-4)
+    hs = float(prof.h_stop(25.0))
+    fr = flow_rule(
+        [25.0], hs * np.array([2.0, 20.0]), JOP_GLASS_BEADS, None, Material(), threshold=prof
+    )
+    assert out["nonlocal"] == "base"
+    assert out["flow_rule"]["froude"][0] == pytest.approx(fr.froude[0].tolist(), rel=1e-12)
+    k = out["curves"]["alpha_deg"].index(25.0) if 25.0 in out["curves"]["alpha_deg"] else None
+    alphas = np.asarray(out["curves"]["alpha_deg"])
+    got = [np.inf if x is None else x for x in out["curves"]["h_stop"]]
+    np.testing.assert_allclose(got, prof.h_stop(alphas), rtol=1e-12)
+    assert k is None or got[k] == pytest.approx(hs)
