@@ -42,7 +42,8 @@ from continuum.flows.transient_types import (
     in_range,
     initial_profile,
 )
-from continuum.laws.rheology import FrictionLaw
+from continuum.laws.nonlocal_threshold import AnyThreshold, PointwiseThresholdLaw
+from continuum.laws.rheology import ExponentialLaw, FrictionLaw, JopLaw
 from continuum.laws.thickness import AnyThickness, bind_thickness, law_at_thickness
 from continuum.material import Material
 
@@ -179,6 +180,7 @@ def _incline_layer(
     thickness: AnyThickness | None,
     t_end: float | None,
     u_initial: ArrayLike | None,
+    threshold: AnyThreshold | None = None,
 ) -> _InclineLayer:
     """Check the inputs (ValueError naming the parameter and its range) and derive the
     time horizon and the layer's thresholds."""
@@ -202,7 +204,10 @@ def _incline_layer(
     t0 = math.sqrt(material.d / material.g)
     t_stop, open_ended = _time_horizon(t_end, constant_slope, t0)
     u0 = initial_profile(u_initial, n_cells)
-    mu_s_h, mu_d_h, flow_law = _layer_thresholds(law, thickness, h)
+    if threshold is None:
+        mu_s_h, mu_d_h, flow_law = _layer_thresholds(law, thickness, h)
+    else:
+        mu_s_h, mu_d_h, flow_law = _local_thresholds(law, thickness, threshold, h, n_cells)
     return _InclineLayer(material, flow_law, h, n_cells, n_eff, pressure, alpha_of_t,
                          constant_slope, t0, t_stop, open_ended, u0, mu_s_h, mu_d_h)  # fmt: skip
 
@@ -233,6 +238,29 @@ def _layer_thresholds(
     return mu_s_h, mu_d_h, flow_law
 
 
+def _local_thresholds(
+    law: FrictionLaw,
+    thickness: AnyThickness | None,
+    threshold: AnyThreshold,
+    h: float,
+    n_cells: int,
+) -> tuple[float, float, FrictionLaw]:
+    """Layer minima of mu_s(z), mu_d(z) and the law with mu_d(z) at the column's faces.
+
+    The faces are z_k = k h / n_cells (the FiPy Grid1D of the column); the stress is
+    evaluated there, so the threshold is too (continuum.laws.nonlocal_threshold).
+    """
+    if thickness is not None:
+        msg = "thickness and threshold are exclusive: give one threshold model"
+        raise ValueError(msg)
+    if not isinstance(law, JopLaw | ExponentialLaw):
+        msg = f"law={law!r}: a local threshold needs a JopLaw or an ExponentialLaw"
+        raise ValueError(msg)
+    z_faces = np.linspace(0.0, h, n_cells + 1)
+    flow_law = PointwiseThresholdLaw(law, threshold.mu_d(z_faces, h))
+    return threshold.layer_mu_s(h), threshold.layer_mu_d(h), flow_law
+
+
 # ----------------------------------------------------------------------------- driver
 
 
@@ -250,6 +278,7 @@ def solve_incline_transient(
     u_initial: ArrayLike | None = None,
     options: TransientOptions | None = None,
     on_snapshot: SnapshotCallback | None = None,
+    threshold: AnyThreshold | None = None,
 ) -> TransientResult:
     r"""Start-up, steady flow and arrest of a layer on an inclined plane.
 
@@ -291,6 +320,10 @@ def solve_incline_transient(
     on_snapshot : callable or None
         Called as ``on_snapshot(t, alpha_deg, state, u)`` for each stored snapshot,
         e.g. to stream a CSV so an interrupted run loses nothing.
+    threshold : local threshold profile or None
+        mu_d(z) = kappa mu_s(z) inside the layer (continuum.laws.nonlocal_threshold),
+        evaluated at the faces; exclusive with ``thickness``. The layer's start and
+        arrest thresholds are then its minima (no depth can flow); Jop or eq. (6) law.
 
     Returns
     -------
@@ -307,7 +340,7 @@ def solve_incline_transient(
     opts = options if options is not None else TransientOptions()
     # the problem: checked inputs, slope history, the layer's thresholds mu_s(h), mu_d(h)
     layer = _incline_layer(material, law, alpha_deg, h, n_cells, n_eff, pressure, thickness,
-                           t_end, u_initial)  # fmt: skip
+                           t_end, u_initial, threshold)  # fmt: skip
     # the column (no slip at the base, a traction on the surface) and its forcing at t = 0
     col = MomentumColumn(layer.n_cells, layer.h, material.rho, top="traction")
     run = _InclineRun("incline", col, Recorder(opts.snapshot_dt, on_snapshot), opts,

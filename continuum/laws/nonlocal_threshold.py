@@ -69,6 +69,7 @@ __all__ = [
     "Boundaries",
     "CalibratedThreshold",
     "ExponentialThreshold",
+    "PointwiseThresholdLaw",
     "ThresholdProfile",
     "local_inertial_number",
 ]
@@ -387,3 +388,67 @@ def local_inertial_number(
         if m[k] > thr[k]:
             out[k] = float(law.with_threshold(float(thr[k])).inverse(m[k]))
     return out
+
+
+@dataclass(frozen=True, eq=False)
+class PointwiseThresholdLaw:
+    r"""A mu(I) law whose threshold varies from point to point (fixed points, e.g. faces).
+
+    .. math::
+        \mu_k(I) = \mu_{thr,k} + (\mu_2 - \mu_{thr,k})\frac{I}{I_0 + I}\ (\text{Jop}),\qquad
+        \mu_k(I) = \mu_{thr,k} + \delta\mu\,e^{-I_d/I}\ (\text{eq. (6)}),
+
+    i.e. ``law.with_threshold(thresholds[k])`` at point k, vectorised for the transient
+    column, which evaluates mu and dmu/dI on arrays of the points' shape. ``mu_min`` and
+    ``mu_max`` are those of the weakest point (dimensionless).
+
+    Parameters
+    ----------
+    law : JopLaw or ExponentialLaw
+    thresholds : array
+        mu_d at each point (dimensionless), e.g. ``profile.mu_d(z_faces, h)``.
+    """
+
+    law: JopLaw | ExponentialLaw
+    thresholds: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.law, JopLaw | ExponentialLaw):
+            msg = f"law={self.law!r} is not supported: use a JopLaw or an ExponentialLaw"
+            raise ValueError(msg)
+        thr = np.asarray(self.thresholds, dtype=float)
+        if thr.size == 0 or np.any(~np.isfinite(thr)) or np.any(thr < 0.0):
+            msg = "thresholds must be a non-empty array of finite values >= 0"
+            raise ValueError(msg)
+        object.__setattr__(self, "thresholds", thr)
+
+    @property
+    def mu_min(self) -> float:
+        return float(np.min(self.thresholds))
+
+    @property
+    def mu_max(self) -> float:
+        if isinstance(self.law, JopLaw):
+            return self.law.mu_2
+        return self.mu_min + self.law.dmu
+
+    def mu(self, i: ArrayLike) -> NDArray[np.float64]:
+        thr = self.thresholds
+        if isinstance(self.law, JopLaw):
+            ii = np.clip(np.asarray(i, dtype=float), 0.0, None)
+            return thr + np.clip(self.law.mu_2 - thr, 0.0, None) * ii / (self.law.i0 + ii)
+        return thr + (self.law.mu(i) - self.law.mu_d)
+
+    def dmu_di(self, i: ArrayLike) -> NDArray[np.float64]:
+        if isinstance(self.law, JopLaw):
+            ii = np.clip(np.asarray(i, dtype=float), 0.0, None)
+            gap = np.clip(self.law.mu_2 - self.thresholds, 0.0, None)
+            return gap * self.law.i0 / (self.law.i0 + ii) ** 2
+        return self.law.dmu_di(i) + 0.0 * self.thresholds
+
+    def inverse(self, mu: ArrayLike) -> NDArray[np.float64]:
+        return local_inertial_number(self.law, mu, self.thresholds)
+
+    def with_threshold(self, mu_threshold: float) -> FrictionLaw:
+        """The underlying law with one threshold for every point."""
+        return self.law.with_threshold(mu_threshold)
