@@ -42,11 +42,13 @@ from granflow.cli.flows import check_thick
 from granflow.cli.options import (
     add_law_options,
     add_material_options,
+    add_nonlocal_options,
     add_output_options,
     add_shear_cell_options,
     add_thickness_options,
     law_from_args,
     material_from_args,
+    nonlocal_from_args,
     thickness_from_args,
 )
 from granflow.cli.output import DIMENSIONLESS, echo, emit_json
@@ -151,6 +153,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_material_options(p)
     add_law_options(p)
     add_thickness_options(p)
+    add_nonlocal_options(p)
     _add_numerics(p, 200)
     add_output_options(p)
     p.set_defaults(func=run_incline_transient)
@@ -242,6 +245,7 @@ def _report(result: TransientResult, summary: dict[str, Any], args: argparse.Nam
                 ("v_wall", "m/s"),
                 ("tau", "Pa"),
                 ("l2_error_vs_closed_form", DIMENSIONLESS),
+                ("l2_error_vs_steady", DIMENSIONLESS),
             )
             if k in summary
         )
@@ -255,6 +259,8 @@ def _report(result: TransientResult, summary: dict[str, Any], args: argparse.Nam
             print(f"{e.kind} at t = {e.t:.6g} s, alpha = {e.alpha_deg:.4g} deg")
         if "l2_error_vs_closed_form" in summary:
             print(f"L2 error against the closed form: {summary['l2_error_vs_closed_form']:.3e}")
+        if "l2_error_vs_steady" in summary:
+            print(f"L2 error against the steady profile: {summary['l2_error_vs_steady']:.3e}")
         if args.csv:
             print(f"u(z, t) written to {args.csv}")
     if result.status == "interrupted":
@@ -262,7 +268,7 @@ def _report(result: TransientResult, summary: dict[str, Any], args: argparse.Nam
     return 1 if result.status == "failed" else 0
 
 
-def _steady_branch(alpha, args, law, material, thickness):
+def _steady_branch(alpha, args, law, material, thickness, threshold=None):
     """(alpha_deg, u_mean) of the steady flowing layer over a ramp's range, for the plot."""
     if not isinstance(alpha, SlopeRamp):
         return None
@@ -270,7 +276,8 @@ def _steady_branch(alpha, args, law, material, thickness):
     means = []
     for a in angles:
         s = solve_incline(a, args.h, law, material, thickness=thickness, n_eff=args.n_eff,
-                          pressure=args.pressure, n_points=2)  # fmt: skip
+                          pressure=args.pressure, threshold=threshold,
+                          n_points=2 if threshold is None else 201)  # fmt: skip
         means.append(s.u_mean if s.state == "flowing" and s.u_mean is not None else np.nan)
     return angles, np.asarray(means)
 
@@ -278,7 +285,8 @@ def _steady_branch(alpha, args, law, material, thickness):
 def run_incline_transient(args: argparse.Namespace) -> int:
     material = material_from_args(args)
     law = law_from_args(args)
-    thickness = thickness_from_args(args)
+    threshold = nonlocal_from_args(args, material.d)
+    thickness = None if threshold is not None else thickness_from_args(args)
     opts = _options(args)
     if (args.ramp_to is None) != (args.ramp_time is None):
         msg = "--ramp-to and --ramp-time go together"
@@ -294,7 +302,8 @@ def run_incline_transient(args: argparse.Namespace) -> int:
     u0 = None
     if args.from_alpha is not None:
         start = solve_incline(args.from_alpha, args.h, law, material, thickness=thickness,
-                              n_eff=args.n_eff, pressure=args.pressure, z=z)  # fmt: skip
+                              n_eff=args.n_eff, pressure=args.pressure, z=z,
+                              threshold=threshold)  # fmt: skip
         if start.state != "flowing" or start.u is None:
             msg = f"--from-alpha {args.from_alpha}: no steady flow there (state {start.state})"
             raise UsageError(msg)
@@ -306,7 +315,7 @@ def run_incline_transient(args: argparse.Namespace) -> int:
         result = solve_incline_transient(
             material, law, alpha_deg=alpha, h=args.h, n_cells=args.cells, n_eff=args.n_eff,
             pressure=args.pressure, thickness=thickness, t_end=t_end, u_initial=u0,
-            options=opts, on_snapshot=_Snapshots(stream, bar),
+            options=opts, on_snapshot=_Snapshots(stream, bar), threshold=threshold,
         )  # fmt: skip
     finally:
         bar.close()
@@ -314,8 +323,16 @@ def run_incline_transient(args: argparse.Namespace) -> int:
     summary = _summary(result, material)
     summary.update(echo({"alpha_deg": args.alpha, "h": args.h}))
     summary["pressure"] = args.pressure
+    summary["nonlocal"] = args.nonlocal_mode
     reference = None
-    if result.status == "steady" and result.thresholds:
+    if result.status == "steady" and threshold is not None:  # the steady local profile
+        reference = solve_incline(args.alpha, args.h, law, material, n_eff=args.n_eff,
+                                  pressure=args.pressure, z=result.z,
+                                  threshold=threshold).u  # fmt: skip
+        assert reference is not None  # a steady transient flows where the steady solver does
+        err = float(np.sqrt(np.sum((result.u_final - reference) ** 2) / np.sum(reference**2)))
+        summary["l2_error_vs_steady"] = err
+    elif result.status == "steady" and result.thresholds:
         law_h = law_at_thickness(law, bind_thickness(thickness, law), args.h) or law
         i_flow = float(law_h.inverse(math.tan(math.radians(args.alpha))))
         reference = incline_closed_form(result.z, args.alpha, args.h, i_flow, material,
@@ -325,7 +342,7 @@ def run_incline_transient(args: argparse.Namespace) -> int:
     if args.plot:
         from granflow.plotting.transient import save_figure, transient_figure
 
-        branch = _steady_branch(alpha, args, law, material, thickness)
+        branch = _steady_branch(alpha, args, law, material, thickness, threshold)
         fig = transient_figure(result, material, reference=reference,
                                loop=isinstance(alpha, SlopeRamp), steady_branch=branch)  # fmt: skip
         save_figure(fig, args.plot)

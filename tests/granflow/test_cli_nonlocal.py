@@ -99,3 +99,18 @@ def test_hstop_nonlocal_flow_rule_matches_api(capsys):
     got = [np.inf if x is None else x for x in out["curves"]["h_stop"]]
     np.testing.assert_allclose(got, prof.h_stop(alphas), rtol=1e-12)
     assert k is None or got[k] == pytest.approx(hs)
+
+
+def test_incline_transient_nonlocal_reaches_the_steady_local_profile(capsys):
+    argv = ["incline-transient", "--alpha", "25", "--h", "0.0052", *CURVE]
+    argv += ["--thickness-l", "0.000825", "--nonlocal", "base", "--cells", "40"]
+    out = run_json(capsys, [*argv, "--quiet", "--json"])
+    assert out["status"] == "steady"
+    assert out["nonlocal"] == "base"
+    assert "l2_error_vs_closed_form" not in out
+    assert out["l2_error_vs_steady"] < 1e-3  # 2.4e-4 measured on 40 cells
+    # the layer-wide model's run has no such key, and the closed form's instead
+    plain = run_json(capsys, ["incline-transient", "--alpha", "25", "--h", "0.0052",
+                              "--cells", "20", "--quiet", "--json"])  # fmt: skip
+    assert plain["nonlocal"] == "none"
+    assert "l2_error_vs_steady" not in plain
