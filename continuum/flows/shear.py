@@ -30,7 +30,7 @@ the shear).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -39,7 +39,8 @@ from scipy.integrate import quad
 from scipy.optimize import brentq
 
 from continuum.flows.checks import check_grid, check_n_eff, check_positive
-from continuum.laws.rheology import FrictionLaw
+from continuum.laws.nonlocal_threshold import AnyThreshold, local_inertial_number
+from continuum.laws.rheology import ExponentialLaw, FrictionLaw, JopLaw
 from continuum.material import GLASS_BEADS, Material
 
 _QUAD_RTOL = 1e-11
@@ -105,6 +106,7 @@ class ShearResult:
     tolerance: float
     velocity_residual: float
     iterations: int
+    threshold: AnyThreshold | None = field(default=None, repr=False)
 
     def columns(self) -> dict[str, NDArray[np.float64]]:
         """Profile columns, SI and dimensionless (z/d, u/sqrt(g d) if g > 0, u/V)."""
@@ -484,6 +486,7 @@ def solve_shear(
     n_eff: float = 1.0,
     z: ArrayLike | None = None,
     n_points: int = 201,
+    threshold: AnyThreshold | None = None,
 ) -> ShearResult:
     """Steady plane shear: the top wall moves at ``v_wall`` or is driven at ``tau``.
 
@@ -509,6 +512,13 @@ def solve_shear(
         Effective number N >= 1 of the quasi-local inertial number.
     z : array_like or None
         Output heights in [0, gap] (m), strictly increasing; default ``n_points``.
+    threshold : local threshold profile or None
+        mu_d(z) = kappa mu_s(zeta) (continuum.laws.nonlocal_threshold), zeta the
+        distance to the fixed wall (``boundaries="base"``) or to the nearest wall
+        (``"walls"``, the moving wall playing the free surface's part); Jop or eq. (6)
+        law. The grains flow where tau / P(z) > mu_d(z); V(tau) is a Gauss-Legendre
+        quadrature in z on the user grid, 400 uniform cells and the interfaces
+        (:func:`_solve_with_threshold`).
 
     Returns
     -------
@@ -531,6 +541,8 @@ def solve_shear(
         "P": p_user,
         "tolerance": _QUAD_RTOL,
     }
+    if threshold is not None:
+        return _solve_with_threshold(base, gp, threshold, v_wall, tau)
     if v_wall is not None and float(v_wall) == 0.0:
         return _static(base, p_user, law.mu_min * p_wall, "V = 0: the grains are at rest")
     tau_w, i_wall, iterations = _wall_stress(gp, v_wall, tau, gravity)
@@ -549,6 +561,137 @@ def solve_shear(
     u, v_out, band_90, residual = _velocity_profile(gp, zu, tau_w, gamma_dot, v_imposed, gravity)
     profiles = (mu, i, gamma_dot, u)
     return _flowing(base, gp, tau_w, profiles, (v_out, band_90, residual), iterations)
+
+
+# ----------------------------------------------------------------------------- local threshold
+# Gauss-Legendre nodes and weights on [0, 1] for the cell integrals of the shear rate.
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(6)
+_GL_X, _GL_W = 0.5 * (_GL_X + 1.0), 0.5 * _GL_W
+_N_QUAD = 400  # uniform cells added to the integration grid
+
+
+class _LocalGap:
+    """tau / P(z) against the local threshold mu_d(z) across the gap (issue 14)."""
+
+    def __init__(self, gp: _Gap, threshold: AnyThreshold) -> None:
+        if not isinstance(gp.law, JopLaw | ExponentialLaw):
+            msg = f"law={gp.law!r}: a local threshold needs a JopLaw or an ExponentialLaw"
+            raise ValueError(msg)
+        self.gp, self.thr = gp, threshold
+        self.z_fine = np.linspace(0.0, gp.gap, 4 * _N_QUAD + 1)
+        self.p_fine = gp.pressure(self.z_fine)
+        self.thr_fine = threshold.mu_d(self.z_fine, gp.gap)
+
+    def tau_static(self) -> float:
+        """Below this wall stress (Pa) no depth flows: min_z mu_d(z) P(z) on the fine grid."""
+        return float(np.min(self.thr_fine * self.p_fine))
+
+    def tau_max(self) -> float:
+        """At or above this stress (Pa) some depth has no steady flow: min_z mu_max(z) P(z)."""
+        law = self.gp.law
+        mu_max = law.mu_2 if isinstance(law, JopLaw) else self.thr_fine + law.dmu
+        return float(np.min(mu_max * self.p_fine))
+
+    def i_of(self, z: NDArray[np.float64], tau: float) -> NDArray[np.float64]:
+        """I(z) = the law at the local threshold, at friction tau / P(z)."""
+        return local_inertial_number(
+            self.gp.law, tau / self.gp.pressure(z), self.thr.mu_d(z, self.gp.gap)
+        )
+
+    def grid(self, zu: NDArray[np.float64], tau: float) -> NDArray[np.float64]:
+        """User grid, 400 uniform cells, the interfaces tau / P = mu_d (Brent) and h/2 (walls)."""
+        gap = self.gp.gap
+        f = tau / self.p_fine - self.thr_fine
+        k = np.flatnonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0)
+
+        def g(zz: float) -> float:
+            return float(tau / self.gp.pressure(zz) - self.thr.mu_d(zz, gap))
+
+        roots = [brentq(g, self.z_fine[j], self.z_fine[j + 1], xtol=1e-15 * gap) for j in k]
+        extra = [0.5 * gap] if self.thr.boundaries == "walls" else []
+        return np.union1d(np.union1d(zu, np.linspace(0.0, gap, _N_QUAD + 1)), roots + extra)
+
+    def velocity(self, zi: NDArray[np.float64], tau: float) -> NDArray[np.float64]:
+        """u at the nodes of zi (m/s): cell integrals of I sqrt(P) / (d sqrt(N rho_p))."""
+        dz = np.diff(zi)
+        pts = zi[:-1, None] + dz[:, None] * _GL_X[None, :]
+        rate = self.i_of(pts, tau) * np.sqrt(self.gp.pressure(pts)) * self.gp.scale
+        return np.concatenate(([0.0], np.cumsum(dz * (rate @ _GL_W))))
+
+    def wall_velocity(self, zu: NDArray[np.float64], tau: float) -> float:
+        return float(self.velocity(self.grid(zu, tau), tau)[-1])
+
+
+def _solve_with_threshold(
+    base: dict[str, Any],
+    gp: _Gap,
+    threshold: AnyThreshold,
+    v_wall: float | None,
+    tau: float | None,
+) -> ShearResult:
+    """solve_shear with a local threshold mu_d(z): states, tau for an imposed V, profiles."""
+    lg = _LocalGap(gp, threshold)
+    zu, p_user = base["z"], base["P"]
+    base = {**base, "threshold": threshold}
+    t_lo, t_hi = lg.tau_static(), lg.tau_max()
+    iterations = 0
+    if v_wall is not None:
+        if float(v_wall) == 0.0:
+            return _static(base, p_user, t_lo, "V = 0: the grains are at rest")
+        v = float(v_wall)
+
+        def excess(t: float) -> float:
+            return lg.wall_velocity(zu, t) - v
+
+        top = t_lo + 0.5 * (t_hi - t_lo)  # V -> infinity at t_hi: a finite upper bracket
+        while excess(top) < 0.0:
+            top = 0.5 * (top + t_hi)
+            if t_hi - top <= 1e-15 * t_hi:
+                msg = f"v_wall={v} needs tau at the law's maximum: no steady state"
+                raise RuntimeError(msg)
+        tau_w, rr = brentq(excess, t_lo, top, xtol=1e-300, rtol=1e-14, full_output=True)
+        iterations = rr.iterations
+    else:
+        tau_w = float(tau)  # type: ignore[arg-type]
+        if tau_w <= t_lo:
+            return _static(base, p_user, tau_w, f"tau={tau_w:.6g} Pa <= min_z mu_d(z) P(z)")
+        if tau_w >= t_hi:
+            return _accelerating(base, gp, tau_w)
+    zi = lg.grid(zu, tau_w)
+    u_i = lg.velocity(zi, tau_w)
+    v_out = float(u_i[-1])
+    on_user = np.searchsorted(zi, zu)
+    i_user = lg.i_of(zu, tau_w)
+    flowing = np.flatnonzero(lg.i_of(0.5 * (zi[:-1] + zi[1:]), tau_w) > 0.0)
+    zy = float(zi[flowing[0]]) if flowing.size else gp.gap
+    k10 = int(np.searchsorted(u_i, 0.1 * v_out))  # first node with u >= V / 10
+    w = (0.1 * v_out - u_i[k10 - 1]) / (u_i[k10] - u_i[k10 - 1]) if k10 > 0 else 0.0
+    z10 = float(zi[k10 - 1] + w * (zi[k10] - zi[k10 - 1])) if k10 > 0 else 0.0
+    residual = 0.0 if v_wall is None else abs(v_out - float(v_wall)) / float(v_wall)
+    res = _flowing(
+        base,
+        gp,
+        tau_w,
+        (tau_w / p_user, i_user, i_user * np.sqrt(p_user) * gp.scale, u_i[on_user]),
+        (v_out, gp.gap - z10, residual),
+        iterations,
+    )
+    if residual > 1e-9:  # e.g. eq. (6) at tiny I: mu(I) - mu_d below double precision
+        return replace(
+            res,
+            z_yield=zy,
+            band_yield=gp.gap - zy,
+            status="not_converged",
+            message=f"V(tau) = V not resolved: |V(tau)-V|/V={residual:.2g} at tau/P_w="
+            f"{tau_w / gp.p_wall:.6g} (the law's mu(I) is flat to rounding there)",
+        )
+    return replace(
+        res,
+        z_yield=zy,
+        band_yield=gp.gap - zy,
+        message=f"steady shear with a local threshold, tau/P_w={tau_w / gp.p_wall:.6g}, "
+        f"lowest flowing height {zy:.4g} m, V={v_out:.6g} m/s",
+    )
 
 
 @dataclass(frozen=True)
