@@ -93,6 +93,7 @@ def incline_json(r, args: argparse.Namespace) -> dict[str, Any]:  # type: ignore
 def shear_json(r, args: argparse.Namespace) -> dict[str, Any]:  # type: ignore[no-untyped-def]
     """``shear --json``: the steady shear cell (SI), the inertial number spelled ``i``."""
     out = {("i_wall" if k == "I_wall" else k): v for k, v in r.to_dict().items()}
+    out["nonlocal"] = "none" if r.threshold is None else r.threshold.boundaries
     given = ("v_wall",) if args.v_wall is not None else ("tau",)  # the other one is computed
     echo_setup(out, args, ("gap", "p_wall", "n_eff", *given))
     out["units"] = {
@@ -257,6 +258,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_material_options(s)
     add_law_options(s)
+    add_thickness_options(s)
+    add_nonlocal_options(s)
     add_output_options(s)
     s.set_defaults(func=run_shear)
 
@@ -600,6 +603,23 @@ def shear_cell(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def shear_threshold(args: argparse.Namespace, d: float) -> Any:
+    """``shear --nonlocal``: the local threshold profile across the gap, or None.
+
+    The thickness-curve options give mu_d far from and at the walls (--theta-1,
+    --theta-2) or the curve to calibrate on; without --nonlocal they are an error (the
+    shear cell has no layer thickness).
+    """
+    threshold = nonlocal_from_args(args, d)
+    if threshold is None and (args.theta_1 is not None or args.thickness_data is not None):
+        msg = "shear has no layer thickness: --theta-1/--thickness-data need --nonlocal"
+        raise UsageError(msg)
+    if threshold is not None and args.band_sweep:
+        msg = "--band-sweep is not available with --nonlocal (the sweep has one threshold)"
+        raise UsageError(msg)
+    return threshold
+
+
 def shear_band_sweep(args: argparse.Namespace, law: Any, material: Any) -> Any:
     """The band thickness over ``--band-sweep`` P_w/(rho g d) at ``--v-wall``, or None.
 
@@ -630,7 +650,12 @@ def plot_shear_runs(r: Any, law: Any, material: Any, args: argparse.Namespace) -
     runs = [r]
     if r.u is not None and r.driven == "velocity":  # compare with the other gravity case
         other = solve_shear(
-            law, material, v_wall=args.v_wall, gravity=not args.gravity, **shear_cell(args)
+            law,
+            material,
+            v_wall=args.v_wall,
+            gravity=not args.gravity,
+            threshold=getattr(args, "threshold", None),
+            **shear_cell(args),
         )
         runs.append(other)
     _save(plot_shear(runs), args.plot)
@@ -691,10 +716,17 @@ def run_shear(args: argparse.Namespace) -> int:
     material = material_from_args(args)
     check_thick(args.gap, "--gap", material.d, "gap")
     law = law_from_args(args)
+    args.threshold = shear_threshold(args, material.d)
     if args.band_sweep is not None and args.v_wall is None:
         shear_band_sweep(args, law, material)  # refuses --band-sweep with --tau, up front
     r = solve_shear(
-        law, material, v_wall=args.v_wall, tau=args.tau, gravity=args.gravity, **shear_cell(args)
+        law,
+        material,
+        v_wall=args.v_wall,
+        tau=args.tau,
+        gravity=args.gravity,
+        threshold=args.threshold,
+        **shear_cell(args),
     )
     band = shear_band_sweep(args, law, material)
     if args.csv:

@@ -114,3 +114,37 @@ def test_incline_transient_nonlocal_reaches_the_steady_local_profile(capsys):
                               "--cells", "20", "--quiet", "--json"])  # fmt: skip
     assert plain["nonlocal"] == "none"
     assert "l2_error_vs_steady" not in plain
+
+
+def test_shear_nonlocal_json_matches_api(capsys):
+    from continuum.flows.shear import solve_shear
+
+    argv = ["shear", "--gap", "0.02", "--v-wall", "0.05", "--p-wall", "100", "--nonlocal"]
+    out = run_json(capsys, [*argv, "walls", "--decay-length", "3", *CURVE, "--json"])
+    t1, t2 = (math.tan(math.radians(x)) for x in (20.9, 32.76))
+    prof = ExponentialThreshold(t1, t2 - t1, 3 * 5e-4, boundaries="walls")
+    r = solve_shear(JOP_GLASS_BEADS, Material(), gap=0.02, p_wall=100.0, v_wall=0.05,
+                    threshold=prof)  # fmt: skip
+    assert out["nonlocal"] == "walls"
+    assert out["tau"] == pytest.approx(r.tau, rel=1e-12)
+    assert out["z_yield"] == pytest.approx(r.z_yield, rel=1e-12)
+    plain = run_json(capsys, [*argv, "none", "--json"])
+    assert plain["nonlocal"] == "none"
+    assert plain["tau"] < out["tau"]  # a higher threshold at the walls needs more stress
+
+
+@pytest.mark.parametrize(
+    ("extra", "word"),
+    [
+        (["--theta-1", "20.9"], "--nonlocal"),
+        (["--nonlocal", "walls", "--decay-length", "3", *CURVE, "--band-sweep", "1,10"], "band"),
+    ],
+)
+def test_shear_nonlocal_errors(extra, word, capsys):
+    from granflow.cli import main
+
+    argv = ["shear", "--gap", "0.02", "--v-wall", "0.05", "--p-wall", "100", *extra]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err
+    assert word in err
