@@ -1,6 +1,6 @@
 """Print the flow rule Fr(h / h_stop) of the threshold models of issue 14 (glass beads).
 
-Run: python docs/make_flow_rule_nonlocal.py  (about 1 min on 2 cores). Every number of the
+Run: python docs/make_flow_rule_nonlocal.py  (about 1 s). Every number of the
 "Local threshold profile" section of docs/continuum.md comes from this script.
 
 Models, all with the Jop law mu_s = tan 20.9 deg, mu_2 = tan 32.76 deg, I_0 = 0.279 and
