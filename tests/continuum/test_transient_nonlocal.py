@@ -73,3 +73,33 @@ def test_transient_threshold_inputs():
         )
     with pytest.raises(ValueError, match="law"):
         PointwiseThresholdLaw(object(), np.ones(3))  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("law", [JOP_GLASS_BEADS, EXPONENTIAL_ILLUSTRATIVE], ids=["jop", "exp"])
+def test_column_jacobian_is_exact_with_a_local_threshold(law):
+    """The column's exact Newton matrix (FiPy's probed stencil) is dR/du with mu_d(z)
+    at the faces too: central differences agree on a profile with a creeping base
+    (I ~ 0.01 i_reg below the interface) and a flowing top (I ~ 0.1)."""
+    from continuum.flows.column import MomentumColumn
+    from continuum.flows.incline_transient import incline_forcing
+
+    h, n, dt = 3.0 * HS, 12, 1e-3
+    col = MomentumColumn(n, h, M.rho, top="traction")
+    f = incline_forcing(col.z_faces, h, M, ALPHA, "modified")
+    pw = PointwiseThresholdLaw(law, PROF.mu_d(col.z_faces, h))
+    col.set_forcing(pw, f.p_faces, f.body, f.top, M.d, M.rho_p, 1.0, 1e-6)
+    z_int = h / 3.0
+    gamma = 0.1 / (M.d * math.sqrt(M.rho_p / float(f.p_faces[0])))
+    zc = col.z_cells
+    u = np.where(zc < z_int, 1e-8 * gamma * zc, gamma * (zc - z_int) + 1e-8 * gamma * z_int)
+    col.x_old = 0.9 * u
+    fd = np.empty((n, n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = 1e-6 * max(abs(u[j]), 1e-12)
+        fd[:, j] = (col.residual(u + e, col.x_old, dt) - col.residual(u - e, col.x_old, dt)) / (
+            2 * e[j]
+        )
+    jac = col.jacobian(u, dt)
+    dense = np.diag(jac[1]) + np.diag(jac[0, 1:], 1) + np.diag(jac[2, :-1], -1)
+    np.testing.assert_allclose(dense, fd, rtol=0.0, atol=1e-7 * np.max(np.abs(fd)))
