@@ -23,6 +23,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -203,3 +204,126 @@ def compare_chute(
         rms_fit=rms_fit,
         state_law=r.state,
     )
+
+
+# ------------------------------------------------------- local threshold (issue 14)
+
+
+@dataclass(frozen=True)
+class ThresholdComparison:
+    """The steady model with a uniform or a local threshold against a DEM profile.
+
+    The model profile is shifted by the DEM velocity of the lowest bin (no base slip in
+    the model). ``shape_rms`` is the rms difference of the normalised profiles
+    (u - u_0) / (u_s - u_0) over the bins inside the layer (dimensionless); u_s is the
+    top bin inside the layer (sqrt(g d)); ``z_static`` the top of a static base (d, 0 if
+    none).
+    """
+
+    alpha_deg: float
+    state: str
+    u_surface_dem: float
+    u_surface_model: float
+    shape_rms: float
+    mean_over_surface_dem: float
+    mean_over_surface_model: float
+    z_static: float
+
+
+def _dem_grid(profile: ChuteProfile) -> tuple[Material, NDArray[np.float64], NDArray[np.float64]]:
+    inside = (profile.zeta > 0.0) & (profile.zeta < profile.h)
+    mat = Material(
+        d=1.0, rho_p=6.0 / math.pi, phi=float(np.mean(profile.phi[profile.bulk()])), g=1.0
+    )
+    return mat, profile.zeta[inside], profile.u[inside]
+
+
+def _normalised(u: NDArray[np.float64]) -> NDArray[np.float64]:
+    return (u - u[0]) / (u[-1] - u[0])
+
+
+def compare_chute_threshold(
+    profile: ChuteProfile,
+    law: FrictionLaw,
+    threshold: Any = None,
+    *,
+    pressure: PressureModel = "modified",
+) -> ThresholdComparison:
+    """The law with a uniform (``threshold=None``) or local threshold profile
+    (continuum.laws.nonlocal_threshold, lengths in d) on the DEM heights."""
+    mat, z, u_dem = _dem_grid(profile)
+    r = solve_incline(profile.alpha_deg, profile.h, law, mat, pressure=pressure, z=z,
+                      threshold=threshold)  # fmt: skip
+    shape_dem = _normalised(u_dem)
+    if r.u is None or not np.any(r.u > 0.0):
+        u_model = np.full_like(u_dem, u_dem[0])
+        shape_rms, mean_model = float(np.sqrt(np.mean(shape_dem**2))), float("nan")
+    else:
+        u_model = u_dem[0] + (r.u - r.u[0])
+        shape_rms = float(np.sqrt(np.mean((_normalised(u_model) - shape_dem) ** 2)))
+        mean_model = float(np.mean(u_model) / u_model[-1])
+    z_int = getattr(r, "z_interfaces", None)
+    z_static = float(z_int[0]) if z_int is not None and len(z_int) else 0.0
+    return ThresholdComparison(
+        alpha_deg=profile.alpha_deg,
+        state=r.state,
+        u_surface_dem=float(u_dem[-1]),
+        u_surface_model=float(u_model[-1]),
+        shape_rms=shape_rms,
+        mean_over_surface_dem=float(np.mean(u_dem) / u_dem[-1]),
+        mean_over_surface_model=mean_model,
+        z_static=z_static,
+    )
+
+
+def dem_shape_spread(a: ChuteProfile, b: ChuteProfile, n: int = 50) -> float:
+    """rms difference of two DEM profiles' normalised shapes against zeta/h, on n points
+    of [0.05, 0.95] (the DEM's own change of shape between two runs)."""
+    x = np.linspace(0.05, 0.95, n)
+    s = []
+    for p in (a, b):
+        _, z, u = _dem_grid(p)
+        s.append(np.interp(x, z / p.h, _normalised(u)))
+    return float(np.sqrt(np.mean((s[0] - s[1]) ** 2)))
+
+
+def surface_velocity_error(profile: ChuteProfile, law: FrictionLaw) -> float:
+    """Relative uncertainty of the law's predicted u_s from the DEM's bulk mu scatter.
+
+    The standard error of the mean bulk mu, sigma_mu / sqrt(n), moves the law's uniform
+    I by sigma_mu / (sqrt(n) dmu/dI) at I(tan alpha), and u_s ~ I: the relative error
+    of u_s is that shift over I (dimensionless).
+    """
+    bulk = profile.bulk()
+    mu = profile.mu[bulk]
+    se = float(np.std(mu, ddof=1) / math.sqrt(mu.size))
+    i = float(law.inverse(math.tan(math.radians(profile.alpha_deg))))
+    return se / (float(law.dmu_di(i)) * i)
+
+
+def fit_decay_length(
+    profiles: list[ChuteProfile], law: FrictionLaw, max_decay: float = 5.0
+) -> tuple[float, float]:
+    """The decay length lambda (d) of an exponential base threshold that best fits DEM
+    profiles, and the misfit there.
+
+    The threshold is mu_d(zeta) = mu_min + (mu_max - mu_min) exp(-zeta / lambda) on the
+    law's own range (mu_d at the base is the law's maximum, as tan theta_2 = mu_2 for the
+    glass beads); the misfit is the sum over the profiles of (u_s,model / u_s,DEM - 1)^2
+    + shape_rms^2, minimised over lambda in [0, max_decay] (bounded Brent).
+    """
+    from scipy.optimize import minimize_scalar
+
+    from continuum.laws.nonlocal_threshold import ExponentialThreshold
+
+    def misfit(lam: float) -> float:
+        thr = ExponentialThreshold(law.mu_min, law.mu_max - law.mu_min, lam)
+        total = 0.0
+        for p in profiles:
+            c = compare_chute_threshold(p, law, thr)
+            total += (c.u_surface_model / c.u_surface_dem - 1.0) ** 2 + c.shape_rms**2
+        return total
+
+    r = minimize_scalar(misfit, bounds=(0.0, max_decay), method="bounded",
+                        options={"xatol": 1e-3})  # fmt: skip
+    return float(r.x), float(r.fun)
