@@ -120,3 +120,20 @@ def test_front_selection_check_rejects_an_unselected_front_and_a_selecting_contr
     rec = mod.report(res)["results"]
     assert rec["control_front_slope_mean_deg"] > a_inf + 3.0
     assert len(rec["front_slope_mean_deg"]) == len(res.params["angles_deg"])
+
+
+def test_thin_layers_check_rejects_a_moving_base_and_profiles_leaving_bagnold():
+    mod, res = _fast("thin_layers")
+    mod.check(res)
+    with pytest.raises(AssertionError, match="distance to Bagnold"):
+        mod.check(replace(res, bagnold_rms=res.bagnold_rms[::-1].copy()))
+    r0 = res.profiles[0]
+    moved = replace(r0, z_interfaces=(1.01 * r0.z_interfaces[0],))
+    with pytest.raises(AssertionError, match="interfaces"):
+        mod.check(replace(res, profiles=[moved, *res.profiles[1:]]))
+    fr = dict(res.froude, uniform=1.01 * res.froude["uniform"])
+    with pytest.raises(AssertionError, match="uniform Fr"):
+        mod.check(replace(res, froude=fr))
+    fr = dict(res.froude, local=res.froude["uniform"] * 1.001)
+    with pytest.raises(AssertionError, match="local < layer-wide"):
+        mod.check(replace(res, froude=fr))
