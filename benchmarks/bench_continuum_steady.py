@@ -5,7 +5,11 @@
 * h_start / h_stop curves at 100 slopes (target < 0.1 s), against the bare numpy
   formula of the Forterre-Pouliquen inverse as baseline;
 * for information: the flow rule on 5 x 20 (alpha, h) points and one plane-shear
-  solve with gravity (root finding on tau).
+  solve with gravity (root finding on tau);
+* local threshold mu_d(z) (issue 14 targets): a steady profile on 1,000 points
+  (target < 2 ms), calibrated on the Forterre-Pouliquen curve and exponential, against
+  the same solve without a threshold in the same run; h_start + h_stop of the local
+  profiles at 100 slopes (target < 50 ms) against the bare numpy formula.
 
 Run: python benchmarks/bench_continuum_steady.py [--quick]
 """
@@ -19,6 +23,7 @@ from _report import best, ms, standalone, table
 
 from continuum.flows.incline import flow_rule, incline_closed_form, solve_incline, threshold_curves
 from continuum.flows.shear import solve_shear
+from continuum.laws.nonlocal_threshold import CalibratedThreshold, ExponentialThreshold
 from continuum.laws.thickness import ForterrePouliquen, PouliquenExponential, TabulatedThickness
 from continuum.material import GLASS_BEADS, JOP_GLASS_BEADS
 
@@ -74,7 +79,63 @@ def measure(quick: bool = False) -> dict:
         1 if quick else 3,
         3,
     )
+    out["nonlocal"] = _measure_nonlocal(m, law, alphas, number, repeat)
+    out["nonlocal"]["uniform_threshold_s"] = out["profile"]["modified"]["solver_s"]
+    out["nonlocal"]["threshold_baseline_s"] = out["threshold_baseline_s"]
     return out
+
+
+def _measure_nonlocal(m, law, alphas: np.ndarray, number: int, repeat: int) -> dict:
+    """Steady profiles with a local threshold (1,000 points) and its h_start + h_stop."""
+    fp = ForterrePouliquen(20.9, 32.76, 0.825e-3)
+    hs = float(fp.h_stop(25.0))
+    z = np.linspace(0.0, 3.0 * hs, 1000)
+    profiles = {
+        "calibrated on Forterre–Pouliquen": CalibratedThreshold(fp),
+        "exponential, lambda = 3 d": ExponentialThreshold(
+            math.tan(math.radians(20.9)),
+            math.tan(math.radians(32.76)) - math.tan(math.radians(20.9)),
+            3 * m.d,
+        ),
+    }
+    out: dict = {"profile_s": {}, "curves_s": {}, "h_over_h_stop": 3.0}
+    out["uniform_same_grid_s"] = best(
+        lambda: solve_incline(25.0, 3.0 * hs, law, m, z=z), number, repeat
+    )
+    for name, thr in profiles.items():
+        out["profile_s"][name] = best(
+            lambda t=thr: solve_incline(25.0, 3.0 * hs, law, m, z=z, threshold=t), number, repeat
+        )
+        out["curves_s"][name] = best(
+            lambda t=thr: (t.h_start(alphas), t.h_stop(alphas)), number, repeat
+        )
+    return out
+
+
+def _render_nonlocal(nl: dict) -> list[list[str]]:
+    base = nl["uniform_same_grid_s"]
+    rows = []
+    for name, t in nl["profile_s"].items():
+        rows.append(
+            [
+                f"steady incline profile with a local threshold ({name}), 1,000 points, "
+                f"h = {nl['h_over_h_stop']:g} h_stop",
+                ms(t),
+                "< 2 ms (issue 14)",
+                f"same solve without a threshold {ms(base)} (ratio {t / base:.1f})",
+            ]
+        )
+    tb = nl["threshold_baseline_s"]
+    for name, t in nl["curves_s"].items():
+        rows.append(
+            [
+                f"h_start + h_stop at 100 slopes, local threshold ({name})",
+                ms(t, 4),
+                "< 50 ms (issue 14)",
+                f"bare numpy formula {ms(tb, 4)} (ratio {t / tb:.0f})",
+            ]
+        )
+    return rows
 
 
 def render(r: dict) -> str:
@@ -116,6 +177,8 @@ def render(r: dict) -> str:
             "",
         ]
     )
+    if "nonlocal" in r:
+        rows.extend(_render_nonlocal(r["nonlocal"]))
     return (
         f"Best of {r['repeat']} repeats.\n\n"
         + table(["what", "measured", "target (issue 4)", "baseline in the same run"], rows)
