@@ -33,6 +33,10 @@ def progress_bar(total: float | None, desc: str, quiet: bool, **kw: Any) -> tqdm
         "leave": False,
         "dynamic_ncols": True,
         "delay": 1e-3,  # s: no initial draw at creation
+        # one bar at a time, on its own line: left to itself, tqdm puts a bar below any
+        # other open one with "\n" and cursor moves, and a bar left open elsewhere in the
+        # process (a library's, a test's) then broke the one line of an error on stderr
+        "position": 0,
     }
     opts.update(kw)
     return tqdm(total=total, desc=desc, disable=quiet, **opts)
