@@ -104,6 +104,10 @@ class _ExpTrig:
         self.k, self.alpha, self.beta, self.thr, self.gr = k, alpha, beta, thr, gr
         self.big_p = gr - alpha * math.sin(thr) - beta * math.cos(thr)
 
+    def params(self) -> tuple[float, float, float, float, float, float]:
+        """(k, alpha, beta, theta_r, g_r, P): the closed form for the compiled kernels."""
+        return (self.k, self.alpha, self.beta, self.thr, self.gr, self.big_p)
+
     def __call__(self, th: float) -> float:
         d = th - self.thr
         s2, c2 = math.sin(0.5 * d), math.cos(0.5 * (th + self.thr))
@@ -172,7 +176,15 @@ def _first_fall(g: _ExpTrig, u0: float, u1: float) -> float | None:
 
     Exact bracketing on the monotone pieces of :meth:`_ExpTrig.pieces`, then Brent. A g
     that is <= 0 at u0 and does not rise on the first piece falls at u0 itself.
+    Compiled (:func:`core_grain.sliding_kernel.first_fall`, the same steps) unless the
+    kernel reports a case that scipy's brentq treats specially.
     """
+    if _KERNEL:
+        status, root = _KERNEL.first_fall(g.params(), u0, u1)
+        if status == _KERNEL._FOUND:
+            return root
+        if status == _KERNEL._NO_ROOT:
+            return None
     pts = g.pieces(u0, u1)
     for i, (a, b) in enumerate(itertools.pairwise(pts)):
         ga, gb = g(a), g(b)
@@ -267,6 +279,7 @@ class _Leg:
                     self.va = math.asinh((th_a - th_m) / c)
                     self.dv = math.asinh((th_b - th_m) / c) - self.va
         self.anchor = self.th_b if self.map in ("turn_b", "both") else self.th_a
+        self.compiled = False  # panels built by the kernel (then the stick search is too)
         self.ok = self.d != 0.0 and (self._build_compiled() if _KERNEL else self._build())
 
     def _distance(self, th: float) -> float:
@@ -357,23 +370,32 @@ class _Leg:
         )  # fmt: skip
         if not ok:
             return False
+        self.mp, self.wp, self.compiled = mp, wp, True
         self.n_panels, self.edges, self.gs, self.offs = n, edges[:n], gs[:n], offs[:n]
-        total = offs[n - 1] + gs[n - 1].sum(axis=1)
-        self._finish(total, xs[:n].ravel(), at[:n].transpose(1, 0, 2).reshape(3, -1))
+        self.xs, self.at = xs[:n], at[:n]  # the nodes and the integrals there, by panel
+        self.total = offs[n - 1] + gs[n - 1].sum(axis=1)
         return True
 
     def _finish(self, total: np.ndarray, nodes: np.ndarray, at_nodes: np.ndarray) -> None:
         """The leg's totals, and the scan points (0, the nodes, 1) with the integrals."""
         self.total = total
-        self.x0s = self.edges[:, 0].copy()
         self.scan_x = np.concatenate([[0.0], nodes, [1.0]])
         self.scan_ints = np.hstack([np.zeros((3, 1)), at_nodes, total[:, None]])
+
+    def __getattr__(self, name: str):
+        """The scan points of a compiled leg, built on first use (the compiled stick
+        search reads the panels' nodes directly)."""
+        if name in ("scan_x", "scan_ints") and self.__dict__.get("compiled"):
+            nodes = self.xs.ravel()
+            self._finish(self.total, nodes, self.at.transpose(1, 0, 2).reshape(3, -1))
+            return self.__dict__[name]
+        raise AttributeError(name)
 
     def cum(self, x: float) -> tuple[float, float, float]:
         """Integrals of (1, sin theta, cos theta) dt from th_a to theta(x)."""
         if _KERNEL:
             return _KERNEL.cum(float(x), self.edges, self.gs, self.offs, self.n_panels)
-        k = max(0, int(np.searchsorted(self.x0s, x, side="right")) - 1)
+        k = max(0, int(np.searchsorted(self.edges[:, 0], x, side="right")) - 1)
         (x0, x1), g, off = self.edges[k], self.gs[k], self.offs[k]
         xi = min(1.0, max(-1.0, (2.0 * x - x0 - x1) / (x1 - x0)))
         return tuple(off + g @ np.cos(_KS * math.acos(xi)))
@@ -384,7 +406,9 @@ class _Leg:
         if _KERNEL:
             return _KERNEL.cum_vec(x, self.edges, self.gs, self.offs, self.n_panels)
         out = np.empty((3, x.size))
-        which = np.clip(np.searchsorted(self.x0s, x, side="right") - 1, 0, self.n_panels - 1)
+        which = np.clip(
+            np.searchsorted(self.edges[:, 0], x, side="right") - 1, 0, self.n_panels - 1
+        )
         for k in np.unique(which):
             m = which == k
             (x0, x1), g, off = self.edges[k], self.gs[k], self.offs[k]
@@ -444,6 +468,10 @@ def slide_phase(
 def _critical_points(sl: _Slide, th_h: float) -> list[tuple[float, float, float]]:
     """The zeros of dW/dtheta (theta_ddot = 0) in the sector, as (theta_c, W, W'')."""
     slope = sl.slope()
+    if _KERNEL:
+        ok, rows = _KERNEL.critical_points(slope.params(), sl.w2.params(), th_h)
+        if ok:
+            return [(float(c), float(wc), float(ddw)) for c, wc, ddw in rows]
     pts = slope.pieces(-th_h, th_h)
     out = []
     for a, b in itertools.pairwise(pts):
@@ -498,6 +526,17 @@ def _stick(dense: SlideDense, leg: _Leg, s: float, reason: str, masked: bool) ->
     collision) does not stop the leg until it has been positive, as in the DOP853 path;
     ``masked`` keeps x = 0 itself out of the bracket's sign test.
     """
+    if _KERNEL and leg.compiled:
+        sp = np.array([1.0 if masked else 0.0, s, dense.acc[1], dense.acc[2], dense.mu,
+                       dense.om0, dense.w0, dense.j, dense.sigma])  # fmt: skip
+        status, root = _KERNEL.stick(
+            sp, _MAPS[leg.map], leg.mp, leg.wp, leg.edges, leg.gs, leg.offs, leg.n_panels,
+            leg.xs, leg.at, leg.total,
+        )  # fmt: skip
+        if status == _KERNEL._NO_ROOT:
+            return 1.0, reason
+        if status == _KERNEL._FOUND:
+            return root, "stick"
     xs = leg.scan_x
     vals = dense.slip_at(leg, s, xs, leg.scan_ints)
     # A fall is a positive node followed by a non-positive one. After a stick the slip

@@ -152,3 +152,227 @@ def cum_vec(x, edges, gs, offs, n_panels):
     for i in range(x.size):
         out[0, i], out[1, i], out[2, i] = cum(x[i], edges, gs, offs, n_panels)
     return out
+
+
+# --- the event searches of a sliding phase (``sliding_exact._first_fall``, ``_stick``,
+# ``_critical_points``), compiled: the same closed forms, the same brackets, and Brent's
+# method step for step as scipy's ``brentq`` (scipy/optimize/Zeros/brentq.c, rtol =
+# 4 eps, 100 iterations), so that the roots are those of the Python path bit for bit.
+# Where scipy would raise or stop on a special case (a root at a bracket end, equal
+# signs, NaN, no convergence), the status asks the caller for the Python path instead.
+
+_RTOL = 4.0 * 2.220446049250313e-16  # scipy's default rtol for brentq
+_ITER = 100
+_FOUND, _NO_ROOT, _FALLBACK = 1, 0, 2
+
+
+@njit(cache=True)
+def _exptrig(th, g):
+    """``sliding_exact._ExpTrig.__call__``; g = (k, alpha, beta, theta_r, g_r, P)."""
+    k, alpha, beta, thr, gr, big_p = g[0], g[1], g[2], g[3], g[4], g[5]
+    d = th - thr
+    s2, c2 = math.sin(0.5 * d), math.cos(0.5 * (th + thr))
+    sm = math.sin(0.5 * (th + thr))
+    return gr + big_p * math.expm1(k * d) + 2.0 * s2 * (alpha * c2 - beta * sm)
+
+
+@njit(cache=True)
+def _offset(code, x, mp):
+    """``sliding_exact._Leg.offset`` at a float x, with the same operations in the same
+    order (``_map`` groups the "both" map differently, so it is not reused here)."""
+    d = mp[0]
+    if code == 0:
+        return d * x
+    if code == 1:
+        sgn, ua, du = mp[1], mp[2], mp[3]
+        return sgn * du * x * (2.0 * ua + du * x)
+    if code == 2:
+        c, va, dv = mp[4], mp[5], mp[6]
+        half = 0.5 * dv * x
+        return 2.0 * c * math.cosh(va + half) * math.sinh(half)
+    if code == 3:
+        return -d * (1.0 - x) ** 2
+    cq = math.cos(0.5 * math.pi * x)
+    return -d * cq**2
+
+
+@njit(cache=True)
+def _slip(x, sp, code, mp, wp, edges, gs, offs, n_panels):
+    """``sliding_exact.SlideDense.slip`` (with the mask of ``_stick``);
+    sp = (masked, s, acc_sin, acc_cos, mu, om0, w0, j, sigma)."""
+    if sp[0] != 0.0 and x == 0.0:
+        return 1.0
+    _t, int_sin, int_cos = cum(x, edges, gs, offs, n_panels)
+    w = sp[1] * math.sqrt(max(_w2(_offset(code, x, mp), wp), 0.0))
+    i_r = sp[2] + int_sin + sp[4] * (sp[3] + int_cos)
+    om = sp[5] + (i_r - (w - sp[6])) / (2.0 * sp[7])
+    return sp[8] * (w - 0.5 * om)
+
+
+@njit(cache=True)
+def _eval(kind, x, g, sp, code, mp, edges, gs, offs, n_panels):
+    if kind == 0:
+        return _exptrig(x, g)
+    return _slip(x, sp, code, mp, g, edges, gs, offs, n_panels)
+
+
+@njit(cache=True)
+def _brent(kind, xa, xb, xtol, g, sp, code, mp, edges, gs, offs, n_panels):
+    """scipy's brentq on function ``kind`` (0: the closed form g, 1: the slip).
+    Returns (status, root): _FOUND, or _FALLBACK where scipy takes a special path."""
+    xpre, xcur = xa, xb
+    xblk, fblk, spre, scur = 0.0, 0.0, 0.0, 0.0
+    fpre = _eval(kind, xpre, g, sp, code, mp, edges, gs, offs, n_panels)
+    fcur = _eval(kind, xcur, g, sp, code, mp, edges, gs, offs, n_panels)
+    if (
+        not (math.isfinite(fpre) and math.isfinite(fcur))
+        or fpre == 0.0
+        or fcur == 0.0
+        or (fpre < 0.0) == (fcur < 0.0)
+    ):
+        return _FALLBACK, 0.0
+    for _ in range(_ITER):
+        if fpre != 0.0 and fcur != 0.0 and (fpre < 0.0) != (fcur < 0.0):
+            xblk = xpre
+            fblk = fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre = xcur
+            xcur = xblk
+            xblk = xpre
+            fpre = fcur
+            fcur = fblk
+            fblk = fpre
+        delta = (xtol + _RTOL * abs(xcur)) / 2
+        sbis = (xblk - xcur) / 2
+        if fcur == 0.0 or abs(sbis) < delta:
+            return _FOUND, xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:  # interpolate
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:  # extrapolate
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2 * abs(stry) < min(abs(spre), 3 * abs(sbis) - delta):  # good short step
+                spre = scur
+                scur = stry
+            else:  # bisect
+                spre = sbis
+                scur = sbis
+        else:  # bisect
+            spre = sbis
+            scur = sbis
+        xpre = xcur
+        fpre = fcur
+        if abs(scur) > delta:
+            xcur += scur
+        else:
+            xcur += delta if sbis > 0 else -delta
+        fcur = _eval(kind, xcur, g, sp, code, mp, edges, gs, offs, n_panels)
+        if math.isnan(fcur):
+            return _FALLBACK, 0.0
+    return _FALLBACK, 0.0
+
+
+_NO_ARR1 = np.zeros(1)
+_NO_ARR2 = np.zeros((1, 2))
+_NO_ARR3 = np.zeros((1, 1, 1))
+
+
+@njit(cache=True)
+def _pieces(g, u0, u1, out):
+    """``sliding_exact._ExpTrig.pieces`` into out; returns the number of points."""
+    k, alpha, beta = g[0], g[1], g[2]
+    lo, hi = min(u0, u1), max(u0, u1)
+    base = math.atan2(alpha - k * beta, beta + k * alpha)
+    out[0] = u0
+    m = 1
+    for n in range(-2, 3):
+        c = base + n * math.pi
+        if lo < c < hi:
+            out[m] = c
+            m += 1
+    if u1 < u0:  # in the order of travel
+        out[1:m] = out[1:m][::-1].copy()
+    out[m] = u1
+    return m + 1
+
+
+@njit(cache=True)
+def first_fall(g, u0, u1):
+    """``sliding_exact._first_fall`` on the closed form g = (k, alpha, beta, theta_r,
+    g_r, P): (status, theta); status _NO_ROOT (None), _FOUND or _FALLBACK."""
+    pts = np.empty(7)
+    m = _pieces(g, u0, u1, pts)
+    for i in range(m - 1):
+        a, b = pts[i], pts[i + 1]
+        ga, gb = _exptrig(a, g), _exptrig(b, g)
+        if ga > 0.0 >= gb:
+            return _brent(0, a, b, 1e-15, g, _NO_ARR1, 0, _NO_ARR1, _NO_ARR2, _NO_ARR3, _NO_ARR2, 0)
+        if i == 0 and ga <= 0.0 and gb <= ga:
+            return _FOUND, a
+    return _NO_ROOT, 0.0
+
+
+@njit(cache=True)
+def critical_points(slope, w2, th_h):
+    """``sliding_exact._critical_points``: rows (theta_c, W, W'') of the zeros of
+    dW/dtheta (the closed form ``slope``) on [-th_h, th_h]; ok False: Python path."""
+    pts = np.empty(7)
+    m = _pieces(slope, -th_h, th_h, pts)
+    out = np.empty((m, 3))
+    count = 0
+    k, alpha, beta, thr, big_p = slope[0], slope[1], slope[2], slope[3], slope[5]
+    for i in range(m - 1):
+        a, b = pts[i], pts[i + 1]
+        ga, gb = _exptrig(a, slope), _exptrig(b, slope)
+        if ga == 0.0:
+            c = a
+        elif gb == 0.0:
+            c = b
+        elif (ga > 0.0) != (gb > 0.0):
+            status, c = _brent(
+                0, a, b, 1e-15, slope, _NO_ARR1, 0, _NO_ARR1, _NO_ARR2, _NO_ARR3, _NO_ARR2, 0
+            )
+            if status != _FOUND:
+                return False, out[:0]
+        else:
+            continue
+        out[count, 0] = c
+        out[count, 1] = _exptrig(c, w2)
+        out[count, 2] = (
+            k * big_p * math.exp(k * (c - thr)) + alpha * math.cos(c) - beta * math.sin(c)
+        )
+        count += 1
+    return True, out[:count]
+
+
+@njit(cache=True)
+def _slip_node(x, ints_sin, ints_cos, sp, code, mp, wp):
+    """``sliding_exact.SlideDense.slip_at`` at one scan point, given the leg's integrals
+    there (the same operations as the numpy version, element by element)."""
+    w = sp[1] * math.sqrt(max(_w2(_offset(code, x, mp), wp), 0.0))
+    i_sin, i_cos = sp[2] + ints_sin, sp[3] + ints_cos
+    om = sp[5] + ((i_sin + sp[4] * i_cos) - (w - sp[6])) / (2.0 * sp[7])
+    return sp[8] * (w - 0.5 * om)
+
+
+@njit(cache=True)
+def stick(sp, code, mp, wp, edges, gs, offs, n_panels, xs, at, total):
+    """``sliding_exact._stick``: the slip scanned at x = 0, at the nodes of every panel
+    and at x = 1, and its first fall (a positive point, then a non-positive one) located
+    by Brent's method. Returns (status, x): _NO_ROOT, _FOUND or _FALLBACK."""
+    prev_x = 0.0
+    prev = _slip_node(0.0, 0.0, 0.0, sp, code, mp, wp)
+    n = xs.shape[1]
+    for p in range(n_panels + 1):
+        for i in range(n if p < n_panels else 1):
+            if p < n_panels:
+                x, v = xs[p, i], _slip_node(xs[p, i], at[p, 1, i], at[p, 2, i], sp, code, mp, wp)
+            else:
+                x, v = 1.0, _slip_node(1.0, total[1], total[2], sp, code, mp, wp)
+            if prev > 0.0 and v <= 0.0:
+                return _brent(1, prev_x, x, 1e-15, wp, sp, code, mp, edges, gs, offs, n_panels)
+            prev_x, prev = x, v
+    return _NO_ROOT, 0.0

@@ -314,6 +314,33 @@ def test_compiled_panels_match_the_numpy_reference(seed, monkeypatch):
         np.testing.assert_allclose(got, ref.cum_vec(xs), rtol=0, atol=1e-14)
 
 
+@pytest.mark.parametrize("seed", [13, 14])
+def test_compiled_event_searches_match_scipy_bit_for_bit(seed, monkeypatch):
+    """sliding_kernel.first_fall, critical_points and stick (scipy's brentq, compiled)
+    against the Python searches with scipy's brentq on the same compiled panels: every
+    end of random phases equal bit for bit, with turning points, take-offs and sticks."""
+    rng = np.random.default_rng(seed)
+    phases = [random_phase(rng) for _ in range(60)]
+
+    def run():
+        return [sx.slide_phase(p, sigma, 0.0, th, w, om, T_END) for p, sigma, th, w, om in phases]
+
+    fast = run()
+    fallback = sliding_kernel._FALLBACK
+    monkeypatch.setattr(sliding_kernel, "first_fall", lambda *a: (fallback, 0.0))
+    monkeypatch.setattr(sliding_kernel, "critical_points", lambda *a: (False, np.empty((0, 3))))
+    monkeypatch.setattr(sliding_kernel, "stick", lambda *a: (fallback, 0.0))
+    slow = run()
+    assert sum(a is not None for a in fast) >= 40
+    assert {a.reason for a in fast if a is not None} >= {"stick", "takeoff"}
+    for a, b in zip(fast, slow, strict=True):
+        assert (a is None) == (b is None)
+        if a is not None:
+            assert (a.t, a.theta, a.w, a.omega, a.y_integral, a.reason) == (
+                b.t, b.theta, b.w, b.omega, b.y_integral, b.reason
+            )  # fmt: skip
+
+
 # ---------------------------------------------------------------- degenerate starts
 
 
