@@ -625,31 +625,16 @@ def solve_incline(
         return _solve_with_threshold(
             alpha_deg, h, law, material, threshold, n_eff, pressure, zu, quadrature
         )
-    from_rest, from_flow, mu_s_h, mu_d_h, law_h = incline_states(alpha_deg, h, law, thickness)
+    states = incline_states(alpha_deg, h, law, thickness)
+    from_flow = states[1]
     t = math.tan(math.radians(alpha_deg))  # = tau / P at every depth
-    common = {
-        "alpha_deg": alpha_deg,
-        "h": h,
-        "pressure": pressure,
-        "n_eff": n_eff,
-        "material": material,
-        "law": law_h,
-        "mu_s_h": mu_s_h,
-        "mu_d_h": mu_d_h,
-        "state": from_flow,
-        "state_from_rest": from_rest,
-        "state_from_flow": from_flow,
-        "z": zu,
-        "P": pressure_profile(zu, alpha_deg, h, material, pressure),
-        "tau": shear_stress_profile(zu, alpha_deg, h, material, pressure),
-        "mu": np.full(zu.shape, t),  # also the limit at a hydrostatic surface
-        "quadrature": quadrature,
-    }
+    common = _common_fields(alpha_deg, h, material, pressure, n_eff, states, zu, quadrature)
     if from_flow == "accelerating":
         return _accelerating_result(common, t)
     if from_flow == "static":
         return _static_result(common, t)
 
+    law_h = common["law"]
     assert law_h is not None  # flowing implies a flowing branch
     zi = integration_grid(zu, h)
     p = np.clip(pressure_profile(zi, alpha_deg, h, material, pressure), 0.0, None)  # >= 0
@@ -701,22 +686,20 @@ def _cell_mean_inertial_number(
     return np.asarray(i_pts @ _GL_W, dtype=float)
 
 
-def _solve_with_threshold(
+def _common_fields(
     alpha_deg: float,
     h: float,
-    law: FrictionLaw,
     material: Material,
-    threshold: AnyThreshold,
-    n_eff: float,
     pressure: PressureModel,
+    n_eff: float,
+    states: tuple,
     zu: NDArray[np.float64],
     quadrature: Literal["product", "trapezoid"],
-) -> InclineResult:
-    """solve_incline with a local threshold profile mu_d(z) (continuum.laws.nonlocal_threshold)."""
-    from_rest, from_flow, mu_s_h, mu_d_h, law_h = threshold_states(alpha_deg, h, law, threshold)
-    t = math.tan(math.radians(alpha_deg))
-    faces = threshold.interfaces(h, t)
-    common = {
+) -> dict:
+    """The InclineResult fields every state shares: the inputs, the states (from rest, from
+    flow, mu_s(h), mu_d(h), the law at h) and P, tau and mu = tan(alpha) on the grid zu."""
+    from_rest, from_flow, mu_s_h, mu_d_h, law_h = states
+    return {
         "alpha_deg": alpha_deg,
         "h": h,
         "pressure": pressure,
@@ -731,8 +714,30 @@ def _solve_with_threshold(
         "z": zu,
         "P": pressure_profile(zu, alpha_deg, h, material, pressure),
         "tau": shear_stress_profile(zu, alpha_deg, h, material, pressure),
-        "mu": np.full(zu.shape, t),
+        # tau / P = tan(alpha) at every depth; also the limit at a hydrostatic surface
+        "mu": np.full(zu.shape, math.tan(math.radians(alpha_deg))),
         "quadrature": quadrature,
+    }
+
+
+def _solve_with_threshold(
+    alpha_deg: float,
+    h: float,
+    law: FrictionLaw,
+    material: Material,
+    threshold: AnyThreshold,
+    n_eff: float,
+    pressure: PressureModel,
+    zu: NDArray[np.float64],
+    quadrature: Literal["product", "trapezoid"],
+) -> InclineResult:
+    """solve_incline with a local threshold profile mu_d(z) (continuum.laws.nonlocal_threshold)."""
+    states = threshold_states(alpha_deg, h, law, threshold)
+    from_flow = states[1]
+    t = math.tan(math.radians(alpha_deg))
+    faces = threshold.interfaces(h, t)
+    common = {
+        **_common_fields(alpha_deg, h, material, pressure, n_eff, states, zu, quadrature),
         "threshold": threshold,
         "z_interfaces": tuple(float(x) for x in faces),
     }
