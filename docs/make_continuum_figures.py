@@ -53,9 +53,15 @@ def main() -> dict[str, object]:
     rules = {p: flow_rule(rule_a, hh, law, fp, m, pressure=p) for p in ("modified", "hydrostatic")}
     save_figure(plot_hstop(curves, rules["modified"]), OUT / "continuum_hstop_flow_rule.png")
     beta_theory = 0.4 * math.sqrt(m.phi) * law.i0 * fp.length / d
+    layer = {
+        p: flow_rule(rule_a, hh, law, fp, m, pressure=p, thickness_model="threshold")
+        for p in ("modified", "hydrostatic")
+    }
     numbers["flow_rule"] = {
         "beta_modified": rules["modified"].beta(),
         "beta_hydrostatic": rules["hydrostatic"].beta(),
+        "beta_modified_threshold_model": layer["modified"].beta(),
+        "beta_hydrostatic_threshold_model": layer["hydrostatic"].beta(),
         "beta_thick_limit_theory": beta_theory,
         "h_stop_over_d_at_25": float(fp.h_stop(25.0)) / d,
         "h_start_over_d_at_25": float(fp.h_start(25.0)) / d,

@@ -5,6 +5,8 @@ Law: the seed's eq. (6) fitted (``fit_law``, weighted) to the DEM's bulk (I, mu)
 ``cases/data/lammps_chute_mu_I_bulk.csv``. Thresholds:
 
 * uniform: the fitted law as it is;
+* thickness law, derived: the Forterre–Pouliquen curve below as a thickness law, with the
+  default ``thickness_model="arrest"`` and with ``"threshold"`` (layer-wide mu_d(h));
 * local, derived: ``CalibratedThreshold`` on a Forterre–Pouliquen curve with
   tan theta_1 = mu_d and tan theta_2 = mu_d + dmu of the fitted law (the glass beads have
   theta_2 = atan mu_2) and L = 1.65 d (the glass beads' L / d = 0.825 / 0.5), base;
@@ -59,9 +61,14 @@ def main() -> None:
     print(f"DEM shape spread 21 vs 25 deg: {spread:.4f}")
     for a, p in profiles.items():
         print(f"  {a} deg: u_s error from the bulk mu scatter {surface_velocity_error(p, law):.4f}")
-    for name, thr in thresholds.items():
+    runs = [(name, {"threshold": thr}) for name, thr in thresholds.items()]
+    runs[1:1] = [
+        (f"thickness FP (derived), {m}", {"thickness": fp, "thickness_model": m})
+        for m in ("arrest", "threshold")
+    ]
+    for name, kw in runs:
         for a, p in profiles.items():
-            c = compare_chute_threshold(p, law, thr)
+            c = compare_chute_threshold(p, law, **kw)
             print(
                 f"{name:38s} {a} deg: u_s {c.u_surface_model:7.3f} (DEM {c.u_surface_dem:.3f}, "
                 f"ratio {c.u_surface_model / c.u_surface_dem:.3f}), shape rms {c.shape_rms:.4f}, "

@@ -9,7 +9,9 @@ d = 0.5 mm, kappa = 1:
 
 * uniform: today's law without thickness curve (threshold tan theta_1 everywhere); h_stop
   of the x axis from the curve (the model itself has none);
-* layer-wide: today's thickness law, mu_d(h) for the whole layer;
+* arrest: the default thickness model, the layer stops below h_stop of the curve and flows
+  on the law alone (threshold tan theta_1) above it;
+* layer-wide: ``thickness_model="threshold"``, mu_d(h) for the whole layer;
 * local-FP: CalibratedThreshold on the curve (base), mu_d(zeta) = tan theta_stop(zeta);
 * local-FP-walls: the same with the distance to the nearest of base and surface;
 * local-exp: ExponentialThreshold, mu_d(0) = tan theta_2, mu_d(inf) = tan theta_1, decay
@@ -62,6 +64,7 @@ def table(name: str, pressure: str, **kw: object) -> None:
         pressure=pressure,
         threshold=thr,
         n_points=801,
+        thickness_model=kw.get("thickness_model", "arrest"),
     )  # type: ignore[arg-type]
     ratio = fr.froude / (BETA * RATIOS[None, :])
     ls_beta = float(np.sum(fr.froude * RATIOS) / np.sum(RATIOS**2 * np.ones_like(fr.froude)))
@@ -96,8 +99,14 @@ def main() -> None:
         np.round(exp_profile(lam).h_stop(ALPHAS) / FP.h_stop(ALPHAS), 3).tolist(),
     )
     for pressure in ("hydrostatic", "modified"):
-        table("uniform threshold (today, no thickness law)", pressure)
-        table("layer-wide mu_d(h) (today's thickness law)", pressure, thickness=FP)
+        table("uniform threshold (no thickness law)", pressure)
+        table("arrest at h_stop (the default thickness model)", pressure, thickness=FP)
+        table(
+            "layer-wide mu_d(h) (thickness_model='threshold')",
+            pressure,
+            thickness=FP,
+            thickness_model="threshold",
+        )
         table("local, calibrated on FP (base)", pressure, threshold=CalibratedThreshold(FP))
         table(
             "local, calibrated on FP (walls)", pressure, threshold=CalibratedThreshold(FP, "walls")

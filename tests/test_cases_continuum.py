@@ -135,9 +135,11 @@ def test_thin_layers_check_rejects_a_moving_base_and_profiles_leaving_bagnold():
     moved = replace(r0, z_interfaces=(1.01 * r0.z_interfaces[0],))
     with pytest.raises(AssertionError, match="interfaces"):
         mod.check(replace(res, profiles=[moved, *res.profiles[1:]]))
-    fr = dict(res.froude, uniform=1.01 * res.froude["uniform"])
-    with pytest.raises(AssertionError, match="uniform Fr"):
+    fr = dict(res.froude, arrest=1.01 * res.froude["arrest"])
+    with pytest.raises(AssertionError, match="arrest-model Fr"):
         mod.check(replace(res, froude=fr))
-    fr = dict(res.froude, local=res.froude["uniform"] * 1.001)
+    with pytest.raises(AssertionError, match=r"0\.99, 1\.01 h_stop"):
+        mod.check(replace(res, froude_around_stop=(1e-3, res.froude_around_stop[1])))
+    fr = dict(res.froude, local=res.froude["arrest"] * 1.001)
     with pytest.raises(AssertionError, match="local < layer-wide"):
         mod.check(replace(res, froude=fr))

@@ -5,8 +5,11 @@ mu_d(h) = kappa mu_s(h). The case draws h_start(alpha) and h_stop(alpha)
 (continuum.flows.incline.threshold_curves), the flow rule Fr against h / h_stop(alpha)
 (continuum.flows.incline.flow_rule, Pouliquen 1999) for the Jop law, and a FiPy run
 (continuum.flows.transient.solve_incline_transient with a SlopeRamp) in which the slope rises
-slowly and falls again, tracing the hysteresis loop. About 6 s at full resolution, 2 s
-with --fast (measured: BENCHMARKS.md, "Teaching cases").
+slowly and falls again, tracing the hysteresis loop. ``thickness_model`` chooses how the
+thickness law acts on the flowing layer: "arrest" (the default; the layer flows on the law
+alone and mu_d(h), mu_s(h) decide where it stops and starts) or "threshold" (the law's
+threshold is mu_d(h) in the whole layer). About 6 s at full resolution, 2 s with --fast
+(measured: BENCHMARKS.md, "Teaching cases").
 
 Run: granflow case run hysteresis_hstop [--fast] [--set kappa=0.8]
 """
@@ -56,6 +59,9 @@ PARAMETERS = {
     "theta_2": Parameter("float", "deg", "thin-layer limit of the stop curve", *_ANGLE),
     "thickness_l": Parameter("float", "d", "length scale L of the stop curve", 0.0, 1e4, True),
     "kappa": Parameter("float", "1", "mu_d(h) / mu_s(h)", 0.0, 1.0, lo_open=True),
+    "thickness_model": Parameter(
+        "str", "-", "how the thickness law acts", choices=("arrest", "threshold")
+    ),
     "alpha_min": Parameter("float", "deg", "smallest slope of the curves", *_ANGLE),
     "alpha_max": Parameter("float", "deg", "largest slope of the curves", *_ANGLE),
     "n_alpha": Parameter("int", "1", "number of slopes of the curves", 2, 10000),
@@ -142,7 +148,7 @@ def _probe_states(params: dict[str, Any], law: JopLaw, fp: ForterrePouliquen, al
             if not (math.isfinite(h_c) and h_c > 0):
                 continue
             for factor in (0.98, 1.02):
-                st = incline_states(float(a), factor * h_c, law, fp)
+                st = incline_states(float(a), factor * h_c, law, fp, params["thickness_model"])
                 rows.append(
                     {"alpha_deg": float(a), "curve": curve, "h_over_h_curve": factor,
                      "state": st[key], "mu_s_h": st[2], "mu_d_h": st[3]}
@@ -165,9 +171,9 @@ def run(
     probes = _probe_states(params, law, fp, rule_a)
     ratios = np.geomspace(params["ratio_min"], params["ratio_max"], params["n_ratio"])
     hh = fp.h_stop(rule_a)[:, None] * ratios[None, :]
+    kw = {"n_eff": params["n_eff"], "thickness_model": params["thickness_model"]}
     rules = {
-        p: flow_rule(rule_a, hh, law, fp, m, n_eff=params["n_eff"], pressure=p)
-        for p in ("modified", "hydrostatic")
+        p: flow_rule(rule_a, hh, law, fp, m, pressure=p, **kw) for p in ("modified", "hydrostatic")
     }
     if progress is not None:
         progress(1, 2, "steady curves and flow rule")
@@ -178,6 +184,7 @@ def run(
         m, law, alpha_deg=ramp, h=h, n_cells=params["n_cells"], n_eff=params["n_eff"],
         thickness=fp, t_end=params["ramp_time"],
         options=TransientOptions(dt_max=params["dt_max"]),
+        thickness_model=params["thickness_model"],
     )  # fmt: skip
     # Steady flowing branch at the same h, the reference for the falling part of the loop
     a_d = math.degrees(math.atan(float(fp.mu_d(h))))
@@ -185,7 +192,14 @@ def run(
     u_br = np.array(
         [
             solve_incline(
-                float(a), h, law, m, thickness=fp, n_eff=params["n_eff"], z=[0.0, h]
+                float(a),
+                h,
+                law,
+                m,
+                thickness=fp,
+                n_eff=params["n_eff"],
+                z=[0.0, h],
+                thickness_model=params["thickness_model"],
             ).u_mean
             for a in a_br
         ]
@@ -200,19 +214,21 @@ def beta_thick(params: dict[str, Any]) -> float:
     return 0.4 * math.sqrt(params["phi"] / params["n_eff"]) * params["i0"] * params["thickness_l"]
 
 
-def froude_closed_form(result: Hysteresis) -> np.ndarray | None:
-    """Hydrostatic Fr = (2/5) sqrt(phi/N) I_0 (h/d)(h - h_stop) / (h_stop (1 + h/L)).
+def froude_closed_form(result: Hysteresis) -> np.ndarray:
+    """Hydrostatic Fr = (2/5) sqrt(phi/N) I h/d, I = I_0 (tan a - mu_t) / (mu_2 - tan a).
 
-    Valid for the Jop law on a Forterre-Pouliquen stop curve with theta_2 = atan(mu_2)
-    (docs/continuum.md, "Flow rule"); None otherwise.
+    Exact for the Jop law (uniform I, docs/continuum.md "Flow rule"). The flowing
+    threshold mu_t is the stop curve's tan theta_1 ("arrest") or mu_d(h) ("threshold").
+    With theta_1 = atan mu_s and theta_2 = atan mu_2 this is Fr = beta h / h_stop
+    ("arrest") and Fr = beta (h/L)(h - h_stop) / (h_stop (1 + h/L)) ("threshold"),
+    beta = (2/5) sqrt(phi/N) I_0 L / d.
     """
-    p, m, fp = result.params, result.material, result.thickness
-    if abs(fp.tan_2 - result.law.mu_2) > 1e-9 or abs(fp.tan_1 - result.law.mu_s) > 0.1:
-        return None
+    p, m, fp, law = result.params, result.material, result.thickness, result.law
     r = result.rules["hydrostatic"]
-    h, hs, length = r.h, r.h_stop, fp.length
-    coef = 0.4 * math.sqrt(m.phi / p["n_eff"]) * result.law.i0
-    return coef * (h / m.d) * (h - hs) / (hs * (1.0 + h / length))
+    t = np.tan(np.radians(r.alpha_deg))[:, None]
+    mu_t = fp.mu_d(r.h) if p["thickness_model"] == "threshold" else fp.tan_1
+    i_flow = law.i0 * (t - mu_t) / (law.mu_2 - t)
+    return 0.4 * math.sqrt(m.phi / p["n_eff"]) * i_flow * r.h / m.d
 
 
 def affine_fit(rule: FlowRule) -> tuple[float, float, float]:
@@ -274,9 +290,8 @@ def check(result: Hysteresis) -> None:
     cf = froude_closed_form(result)
     rh, rm = result.rules["hydrostatic"], result.rules["modified"]
     assert np.all(rm.state == "flowing"), "a flow-rule point above h_stop is not flowing"
-    if cf is not None:
-        err = float(np.max(np.abs(rh.froude - cf) / cf))
-        assert err < 1e-10, f"hydrostatic Fr differs from the closed form by {err:.3g}"
+    err = float(np.max(np.abs(rh.froude - cf) / cf))
+    assert err < 1e-10, f"hydrostatic Fr differs from the closed form by {err:.3g}"
     # ... the surface correction makes every layer faster ...
     assert np.all(rm.froude > rh.froude), "modified Fr must exceed hydrostatic Fr"
     # ... and the points of all slopes collapse on a line Fr = beta h/h_stop - gamma
@@ -308,8 +323,9 @@ def check(result: Hysteresis) -> None:
     rising = hist.t < 0.5 * p["ramp_time"]
     assert np.all(hist.u_mean[rising & (hist.alpha_deg < a_s)] == 0.0), "flow before the start"
     # the falling branch follows the steady flowing solution, lagging above it by the time
-    # the layer needs to decelerate (measured 1.4 % at 0.117 deg/s, 6.3 % at 0.467 deg/s;
-    # probed halfway between atan mu_s(h) and the top of the ramp)
+    # the layer needs to decelerate (measured 1.3 % at 0.117 deg/s, 5.8 % at 0.467 deg/s;
+    # 1.4 % and 6.3 % with "threshold"; probed halfway between atan mu_s(h) and the top of
+    # the ramp)
     rel, a_probe = falling_branch_deviation(result)
     assert 0.0 < rel < 0.1, f"falling branch at {a_probe:.3f} deg off the steady flow by {rel:.3g}"
     # momentum balance of every step

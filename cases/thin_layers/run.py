@@ -5,9 +5,10 @@ Steady uniform layers on a rough incline, glass beads, Jop law. The local thresh
 Forterre–Pouliquen stop curve: mu_d(zeta) = tan theta_stop(zeta), zeta the distance to
 the base, so a layer stops exactly at h_stop(alpha) (no depth can flow). Above h_stop
 the layer is a static base of thickness h_stop under a flowing top; as h grows the
-profile approaches Bagnold's. The flow rule Fr(h/h_stop) of this model, of the uniform
-threshold (the law alone) and of the layer-wide mu_d(h) (today's thickness law) is drawn
-beside Forterre and Pouliquen's Fr = beta h/h_stop. About 2 s.
+profile approaches Bagnold's. The flow rule Fr(h/h_stop) of this model, of the default
+"arrest" thickness model (the layer stops at h_stop and flows on the law alone above it)
+and of the layer-wide mu_d(h) (``thickness_model="threshold"``) is drawn beside Forterre
+and Pouliquen's Fr = beta h/h_stop. About 2 s.
 
 Run: granflow case run thin_layers [--fast] [--set alpha_deg=28]
 """
@@ -29,10 +30,10 @@ from continuum.laws.thickness import ForterrePouliquen
 from continuum.material import Material
 from granflow.case_runner import Parameter
 
-MODELS = ("uniform", "layer-wide", "local")
+MODELS = ("arrest", "layer-wide", "local")
 LABELS = {
-    "uniform": r"uniform threshold $\mu_s$ (the law alone)",
-    "layer-wide": r"layer-wide $\mu_d(h)$ (thickness law)",
+    "arrest": r"arrest at $h_{stop}$, the law alone above (default)",
+    "layer-wide": r"layer-wide $\mu_d(h)$ (threshold model)",
     "local": r"local $\mu_d(z)$ (calibrated on $h_{stop}$)",
 }
 
@@ -92,7 +93,8 @@ class ThinLayers:
     mean_over_surface: np.ndarray  # u_mean/u_s of the local profiles
     rule_ratios: np.ndarray
     froude: dict[str, np.ndarray]  # model -> Fr at rule_ratios
-    beta_uniform: float  # (2/5) sqrt(phi) I h_stop / d, the uniform model's exact slope
+    beta_uniform: float  # (2/5) sqrt(phi) I h_stop / d, the arrest model's exact slope
+    froude_around_stop: tuple[float, float]  # arrest model's Fr at 0.99 and 1.01 h_stop
 
     def deviation(self, model: str) -> float:
         """max |Fr / (beta h/h_stop) - 1| over the flow-rule points in the issue's range
@@ -117,11 +119,11 @@ def bagnold_shape(z_over_h: np.ndarray, s_over_h: float) -> np.ndarray:
     return (top - (1.0 + s_over_h - z_over_h) ** 1.5) / (top - s_over_h**1.5)
 
 
-def _solve(params, m, h, *, thickness=None, threshold=None, n=None) -> InclineResult:
+def _solve(params, m, h, *, thickness=None, threshold=None, model="arrest") -> InclineResult:
     law, _, _ = make_models(params)
     r = solve_incline(params["alpha_deg"], h, law, m, pressure=params["pressure"],
                       thickness=thickness, threshold=threshold,
-                      n_points=n or params["n_points"])  # fmt: skip
+                      n_points=params["n_points"], thickness_model=model)  # fmt: skip
     if r.u is None or r.u_surface is None or r.froude is None:
         msg = f"h={h:.4g} m: {r.status}: {r.message}"
         raise RuntimeError(msg)
@@ -149,12 +151,16 @@ def run(params: dict[str, Any], fast: bool = False) -> ThinLayers:
     froude = {model: np.empty(rule.size) for model in MODELS}
     for k, q in enumerate(rule):
         h = q * hs
-        froude["uniform"][k] = _solve(params, m, h).froude
-        froude["layer-wide"][k] = _solve(params, m, h, thickness=fp).froude
+        froude["arrest"][k] = _solve(params, m, h, thickness=fp).froude
+        froude["layer-wide"][k] = _solve(params, m, h, thickness=fp, model="threshold").froude
         froude["local"][k] = _solve(params, m, h, threshold=thr).froude
-    i_flow = float(law.inverse(math.tan(math.radians(params["alpha_deg"]))))
+    # the arrest model's flowing law: the law at the curve's thick-layer threshold tan theta_1
+    bulk = law.with_threshold(fp.mu_d_thick)
+    i_flow = float(bulk.inverse(math.tan(math.radians(params["alpha_deg"]))))
     beta_u = 0.4 * math.sqrt(m.phi) * i_flow * hs / m.d
-    return ThinLayers(dict(params), m, hs, ratios, profiles, rms, mean, rule, froude, beta_u)
+    below, above = (_solve(params, m, q * hs, thickness=fp).froude for q in (0.99, 1.01))
+    return ThinLayers(dict(params), m, hs, ratios, profiles, rms, mean, rule, froude, beta_u,
+                      (float(below), float(above)))  # fmt: skip
 
 
 def check(result: ThinLayers) -> None:
@@ -179,18 +185,22 @@ def check(result: ThinLayers) -> None:
         f"distance to Bagnold {rms[-1]:.3g} at {result.ratios[-1]:g} h_stop is not below half "
         f"of {rms[0]:.3g} at {result.ratios[0]:g} h_stop"
     )
-    # 3. the uniform threshold follows its exact flow rule (hydrostatic, uniform I: Fr =
-    #    (2/5) sqrt(phi) I h/d; = I_0 L/d when mu_s = tan theta_1 and mu_2 = tan theta_2)
-    fr_u, q = result.froude["uniform"], result.rule_ratios
+    # 3. the arrest model flows on the law alone and follows its exact flow rule
+    #    (hydrostatic, uniform I: Fr = (2/5) sqrt(phi) I h/d; = I_0 L/d h/h_stop when
+    #    mu_s = tan theta_1 and mu_2 = tan theta_2), and it stops below h_stop with a
+    #    finite Fr just above it
+    fr_u, q = result.froude["arrest"], result.rule_ratios
     if p["pressure"] == "hydrostatic":
         exact = result.beta_uniform * q
         assert np.allclose(fr_u, exact, rtol=1e-9, atol=0.0), (
-            f"uniform Fr {fr_u} != (2/5) sqrt(phi) I h_stop/d h/h_stop = {exact}"
+            f"arrest-model Fr {fr_u} != (2/5) sqrt(phi) I h_stop/d h/h_stop = {exact}"
         )
-    # 4. a threshold above the uniform one only slows the layer: local < layer-wide < uniform
+    below, above = result.froude_around_stop
+    assert below == 0.0 < above, f"arrest model: Fr = {below}, {above} at 0.99, 1.01 h_stop"
+    # 4. a threshold above the bulk one only slows the layer: local < layer-wide < arrest
     fr_w, fr_l = result.froude["layer-wide"], result.froude["local"]
     assert np.all(fr_l < fr_w), f"Fr not ordered local < layer-wide: {fr_l}, {fr_w}"
-    assert np.all(fr_w < fr_u), f"Fr not ordered layer-wide < uniform: {fr_w}, {fr_u}"
+    assert np.all(fr_w < fr_u), f"Fr not ordered layer-wide < arrest: {fr_w}, {fr_u}"
     # 5. the local model's Fr / (beta h/h_stop) rises with h (toward the uniform model's)
     rel = fr_l / (p["beta"] * q)
     assert np.all(np.diff(rel) > 0.0), f"local Fr / (beta h/h_stop) = {rel} not rising with h"
@@ -259,14 +269,16 @@ def write(result: ThinLayers, outdir: str | Path, fmt: str = "png") -> list[Path
                   label=f"{LABELS[mod]}: max dev. {100 * dev:.0f} % (1.5-20)")  # fmt: skip
     a2.set_xlabel(r"layer thickness $h/h_{stop}$")
     a2.set_ylabel(r"Froude number $Fr = \bar u/\sqrt{g h \cos\alpha}$")
-    a2.set_title("flow rule: the local threshold misses it near arrest", fontsize=10)
+    a2.axvline(1.0, color="C0", ls=":", lw=1.2)
+    a2.text(1.04, 3.5, r"arrest: $Fr = 0$ below $h_{stop}$", fontsize=8, color="C0", va="center")
+    a2.set_title("flow rule: only the arrest model keeps it near $h_{stop}$", fontsize=10)
     a2.grid(alpha=0.3, which="both")
     a2.set_ylim(1e-6, 10.0)
     a2.legend(fontsize=7.5, loc="lower right")
     a3.semilogx(
         result.ratios, result.mean_over_surface, "C3o-", mfc="none", label="local $\\mu_d(z)$"
     )
-    a3.axhline(0.6, color="k", ls="--", lw=1.2, label=r"Bagnold $3/5$")
+    a3.axhline(0.6, color="k", ls="--", lw=1.2, label=r"Bagnold $3/5$ (arrest, layer-wide)")
     a3.axhline(0.5, color="0.5", ls=":", lw=1.2, label="linear $1/2$")
     a3.set_xlabel(r"layer thickness $h/h_{stop}$")
     a3.set_ylabel(r"shape factor $\bar u/u_s$")
@@ -299,6 +311,7 @@ def report(result: ThinLayers) -> dict[str, Any]:
         "u_mean_over_u_s": result.mean_over_surface.tolist(),
         "rule_ratios": result.rule_ratios.tolist(),
         "beta_uniform": result.beta_uniform,
+        "froude_arrest_at_0p99_1p01_h_stop": list(result.froude_around_stop),
     }
     for mod in MODELS:
         key = mod.replace("-", "_")

@@ -28,11 +28,13 @@ mean I of the cell times the exact integral of sqrt(P) for P linear in z; exact
 when I is uniform, second order otherwise). :func:`incline_closed_form` gives the
 closed form for the tests.
 
-Thresholds: mu_d of the law is replaced by mu_d(h) of a thickness law (for the
-Jop law its mu_s). A layer flowing at slope alpha keeps flowing only if
-tan(alpha) > mu_d(h); a layer at rest starts only if tan(alpha) > mu_s(h)
-(hysteresis). Above the law's maximum friction no dense steady flow exists
-("accelerating").
+Thresholds: a thickness law gives mu_s(h) and mu_d(h). A layer flowing at slope alpha
+keeps flowing only if tan(alpha) > mu_d(h); a layer at rest starts only if
+tan(alpha) > mu_s(h) (hysteresis). With ``thickness_model="arrest"`` (the default) a
+flowing layer obeys the bulk law unchanged, so the flow rule keeps a finite Froude
+number down to h_stop; with ``"threshold"`` the law's mu_d (the Jop law's mu_s) is
+replaced by mu_d(h) for the whole layer (continuum.laws.thickness.layer_thresholds_of).
+Above the law's maximum friction no dense steady flow exists ("accelerating").
 """
 
 from __future__ import annotations
@@ -47,7 +49,13 @@ from numpy.typing import ArrayLike, NDArray
 from continuum.flows.checks import check_alpha, check_grid, check_n_eff, check_positive
 from continuum.laws.nonlocal_threshold import AnyThreshold, local_inertial_number
 from continuum.laws.rheology import FrictionLaw
-from continuum.laws.thickness import AnyThickness, bind_thickness, law_at_thickness
+from continuum.laws.thickness import (
+    AnyThickness,
+    ThicknessModel,
+    bind_thickness,
+    check_thickness_model,
+    layer_thresholds_of,
+)
 from continuum.material import GLASS_BEADS, Material
 
 PressureModel = Literal["modified", "hydrostatic"]
@@ -153,8 +161,9 @@ class InclineResult:
         Effective number N of the quasi-local inertial number.
     material : Material
     law : FrictionLaw or None
-        The law used, with its threshold set to mu_d(h); None if mu_d(h) leaves
-        no flowing branch.
+        The law the flowing layer obeys: the bulk law ("arrest" thickness model) or
+        the law with its threshold set to mu_d(h) ("threshold"); None if mu_d(h)
+        leaves no flowing branch.
     mu_s_h, mu_d_h : float
         Start and stop thresholds at this thickness.
     state : {"static", "flowing", "accelerating"}
@@ -191,6 +200,8 @@ class InclineResult:
         mu_d_h = tan theta_stop(h) and ``i_flow`` is the largest I in the layer.
     fluidity_g : ndarray or None
         The fluidity g = gamma_dot / mu (1/s) on the grid, with ``fluidity``.
+    thickness_model : str or None
+        "arrest" or "threshold": how the thickness law acted; None without one.
     """
 
     alpha_deg: float
@@ -223,6 +234,7 @@ class InclineResult:
     z_interfaces: tuple[float, ...] = ()
     fluidity: Any = field(default=None, repr=False)
     fluidity_g: NDArray[np.float64] | None = field(default=None, repr=False)
+    thickness_model: str | None = None
 
     @property
     def bistable(self) -> bool:
@@ -264,6 +276,7 @@ class InclineResult:
             "law": None if law is None else {"name": type(law).__name__, **vars(law)},
             "mu_s_h": self.mu_s_h,
             "mu_d_h": self.mu_d_h,
+            "thickness_model": self.thickness_model,
             "tan_alpha": math.tan(math.radians(self.alpha_deg)),
             "state": self.state,
             "state_from_rest": self.state_from_rest,
@@ -327,18 +340,20 @@ def _check_incline_inputs(
 
 
 def layer_thresholds(
-    h: float, law: FrictionLaw, thickness: AnyThickness | None = None
+    h: float,
+    law: FrictionLaw,
+    thickness: AnyThickness | None = None,
+    thickness_model: ThicknessModel = "arrest",
 ) -> tuple[float, float, FrictionLaw | None]:
-    """(mu_s(h), mu_d(h), the law at h) for a layer of thickness h (m).
+    """(mu_s(h), mu_d(h), the law a flowing layer obeys) for a layer of thickness h (m).
 
-    The law at h has its threshold (mu_d, or mu_s for the Jop law) replaced by
-    mu_d(h) of the thickness law; None when mu_d(h) leaves it no flowing branch.
-    Without a thickness law both thresholds are the law's own mu_min.
+    ``thickness_model="arrest"``: the bulk law, mu_d(h) and mu_s(h) only decide where
+    the layer stops and starts; ``"threshold"``: the law with its threshold (mu_d, or
+    mu_s for the Jop law) replaced by mu_d(h), None when mu_d(h) leaves it no flowing
+    branch (:func:`continuum.laws.thickness.layer_thresholds_of`). Without a thickness
+    law both thresholds are the law's own mu_min.
     """
-    th = bind_thickness(thickness, law)
-    mu_d_h = float(th.mu_d(h))
-    mu_s_h = float(th.mu_s(h))
-    return mu_s_h, mu_d_h, law_at_thickness(law, th, h)
+    return layer_thresholds_of(law, thickness, h, thickness_model)
 
 
 def _dynamic_state(t: float, mu_d_h: float, law: FrictionLaw | None) -> State:
@@ -365,7 +380,11 @@ def layer_states(
 
 
 def incline_states(
-    alpha_deg: float, h: float, law: FrictionLaw, thickness: AnyThickness | None = None
+    alpha_deg: float,
+    h: float,
+    law: FrictionLaw,
+    thickness: AnyThickness | None = None,
+    thickness_model: ThicknessModel = "arrest",
 ) -> tuple[State, State, float, float, FrictionLaw | None]:
     """(state_from_rest, state_from_flow, mu_s(h), mu_d(h), law at h) for slope and thickness.
 
@@ -374,7 +393,7 @@ def incline_states(
     """
     t = math.tan(math.radians(check_alpha(alpha_deg)))
     h = check_positive("h", h, "m")
-    mu_s_h, mu_d_h, law_h = layer_thresholds(h, law, thickness)
+    mu_s_h, mu_d_h, law_h = layer_thresholds(h, law, thickness, thickness_model)
     from_rest, from_flow = layer_states(t, mu_s_h, mu_d_h, law_h)
     return from_rest, from_flow, mu_s_h, mu_d_h, law_h
 
@@ -574,6 +593,7 @@ def solve_incline(
     quadrature: Literal["product", "trapezoid"] = "product",
     threshold: AnyThreshold | None = None,
     fluidity: Any = None,
+    thickness_model: ThicknessModel = "arrest",
 ) -> InclineResult:
     """Steady uniform flow of a layer of thickness h on a slope alpha_deg.
 
@@ -588,7 +608,8 @@ def solve_incline(
     h : float
         Layer thickness (m), > 0.
     law : FrictionLaw
-        mu(I) law; its threshold is replaced by mu_d(h) of ``thickness``.
+        mu(I) law of the flowing grains (with ``thickness_model="threshold"`` its
+        threshold is replaced by mu_d(h) of ``thickness``).
     material : Material
         Grains and gravity (SI); needs g > 0.
     thickness : thickness law or None
@@ -619,6 +640,11 @@ def solve_incline(
         The non-local fluidity model (:mod:`continuum.laws.fluidity`,
         :mod:`continuum.flows.incline_fluidity`) instead of a threshold; exclusive with
         ``thickness`` and ``threshold``. g(z) is solved on the grid (second order).
+    thickness_model : {"arrest", "threshold"}
+        How ``thickness`` acts. "arrest" (default): mu_d(h) and mu_s(h) decide where
+        the layer stops and starts, and a flowing layer obeys the bulk law, so Fr stays
+        finite down to h_stop (the Forterre–Pouliquen flow rule). "threshold": the
+        law's threshold is replaced by mu_d(h) in the whole layer (Fr -> 0 at h_stop).
 
     Returns
     -------
@@ -632,6 +658,7 @@ def solve_incline(
     alpha_deg, h, n_eff, zu = _check_incline_inputs(
         alpha_deg, h, n_eff, pressure, quadrature, material, z, n_points
     )
+    thickness_model = check_thickness_model(thickness_model)
     if fluidity is not None:
         if thickness is not None or threshold is not None:
             msg = "fluidity excludes thickness and threshold: give one thickness model"
@@ -648,10 +675,11 @@ def solve_incline(
         return _solve_with_threshold(
             alpha_deg, h, law, material, threshold, n_eff, pressure, zu, quadrature
         )
-    states = incline_states(alpha_deg, h, law, thickness)
+    states = incline_states(alpha_deg, h, law, thickness, thickness_model)
     from_flow = states[1]
     t = math.tan(math.radians(alpha_deg))  # = tau / P at every depth
     common = _common_fields(alpha_deg, h, material, pressure, n_eff, states, zu, quadrature)
+    common["thickness_model"] = None if thickness is None else thickness_model
     if from_flow == "accelerating":
         return _accelerating_result(common, t)
     if from_flow == "static":
@@ -863,6 +891,7 @@ def flow_rule(
     threshold: AnyThreshold | None = None,
     n_points: int = 401,
     fluidity: Any = None,
+    thickness_model: ThicknessModel = "arrest",
 ) -> FlowRule:
     """Fr = u_mean / sqrt(g h cos alpha) for every (alpha, h) pair (Pouliquen 1999 flow rule).
 
@@ -872,7 +901,7 @@ def flow_rule(
     integrated on ``n_points`` uniform points plus its interfaces; without it the
     uniform I makes two points exact. With a ``fluidity`` model (thickness and threshold
     None) h_stop is the model's cAd/sqrt(tan alpha - mu_s) and each layer is solved on
-    ``n_points`` uniform points.
+    ``n_points`` uniform points. ``thickness_model`` is that of :func:`solve_incline`.
     """
     a = np.atleast_1d(np.asarray(alpha_deg, dtype=float))
     hh = np.asarray(h, dtype=float)
@@ -910,6 +939,7 @@ def flow_rule(
                 n_points=n_points,
                 threshold=threshold,
                 fluidity=fluidity,
+                thickness_model=thickness_model,
             )
             state[i, j] = r.state
             fr[i, j] = np.inf if r.froude is None else r.froude

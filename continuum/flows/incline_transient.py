@@ -11,9 +11,12 @@ hydrostatic option uses :math:`P = \rho g (h - z)\cos\alpha` and a stress-free s
 Hysteresis: the *layer* carries a state, ``static`` or ``flowing``, from step to step,
 because the thresholds mu_s(h) and mu_d(h) belong to the whole layer of thickness h
 (physics notes, "Thickness dependence"). A static layer is held exactly at rest and
-starts flowing only when :math:`\tan\alpha > \mu_s(h)`; a flowing layer obeys the law
-with threshold :math:`\mu_d(h)` and is declared arrested (u set to 0, state ``static``)
-when :math:`\tan\alpha \le \mu_d(h)` and its inertial number has fallen below
+starts flowing only when :math:`\tan\alpha > \mu_s(h)`. A flowing layer obeys the bulk
+law while :math:`\tan\alpha > \mu_d(h)` (``thickness_model="arrest"``, the default: the
+thickness law decides where a flowing state exists) and the law with threshold
+:math:`\mu_d(h)` below it, so that it decelerates; with ``"threshold"`` it obeys the law
+with threshold :math:`\mu_d(h)` at every slope. It is declared arrested (u set to 0,
+state ``static``) when :math:`\tan\alpha \le \mu_d(h)` and its inertial number has fallen below
 :math:`I_{arrest} = 100\,I_{reg}` everywhere, i.e. it has decelerated into the
 regularised static (creeping) branch. No steady flow exists for
 :math:`\tan\alpha \le \mu_d(h)`, at any I, so this cannot stop a real flow. Ramping
@@ -44,7 +47,12 @@ from continuum.flows.transient_types import (
 )
 from continuum.laws.nonlocal_threshold import AnyThreshold, PointwiseThresholdLaw
 from continuum.laws.rheology import ExponentialLaw, FrictionLaw, JopLaw
-from continuum.laws.thickness import AnyThickness, bind_thickness, law_at_thickness
+from continuum.laws.thickness import (
+    AnyThickness,
+    ThicknessModel,
+    check_thickness_model,
+    layer_thresholds_of,
+)
 from continuum.material import Material
 
 # ----------------------------------------------------------------------------- forcing
@@ -157,6 +165,15 @@ class _InclineLayer:
     u0: FloatArray
     mu_s_h: float
     mu_d_h: float
+    # "arrest" thickness model: the law of a layer below its stop threshold (threshold mu_d(h))
+    stop_law: FrictionLaw | None = None
+
+    def law_at(self, alpha_deg: float) -> FrictionLaw:
+        """The law the flowing layer obeys at this slope: the stopping law where
+        tan(alpha) <= mu_d(h) ("arrest" thickness model), else the flowing law."""
+        if self.stop_law is not None and math.tan(math.radians(alpha_deg)) <= self.mu_d_h:
+            return self.stop_law
+        return self.flow_law
 
     @property
     def u_scale(self) -> float:
@@ -181,6 +198,7 @@ def _incline_layer(
     t_end: float | None,
     u_initial: ArrayLike | None,
     threshold: AnyThreshold | None = None,
+    thickness_model: ThicknessModel = "arrest",
 ) -> _InclineLayer:
     """Check the inputs (ValueError naming the parameter and its range) and derive the
     time horizon and the layer's thresholds."""
@@ -204,12 +222,14 @@ def _incline_layer(
     t0 = math.sqrt(material.d / material.g)
     t_stop, open_ended = _time_horizon(t_end, constant_slope, t0)
     u0 = initial_profile(u_initial, n_cells)
+    stop_law = None
     if threshold is None:
-        mu_s_h, mu_d_h, flow_law = _layer_thresholds(law, thickness, h)
+        mu_s_h, mu_d_h, flow_law, stop_law = _layer_thresholds(law, thickness, h, thickness_model)
     else:
         mu_s_h, mu_d_h, flow_law = _local_thresholds(law, thickness, threshold, h, n_cells)
     return _InclineLayer(material, flow_law, h, n_cells, n_eff, pressure, alpha_of_t,
-                         constant_slope, t0, t_stop, open_ended, u0, mu_s_h, mu_d_h)  # fmt: skip
+                         constant_slope, t0, t_stop, open_ended, u0, mu_s_h, mu_d_h,
+                         stop_law)  # fmt: skip
 
 
 def _time_horizon(t_end: float | None, constant_slope: bool, t0: float) -> tuple[float, bool]:
@@ -223,19 +243,35 @@ def _time_horizon(t_end: float | None, constant_slope: bool, t0: float) -> tuple
 
 
 def _layer_thresholds(
-    law: FrictionLaw, thickness: AnyThickness | None, h: float
-) -> tuple[float, float, FrictionLaw]:
-    """mu_s(h), mu_d(h) and the flowing law, the law with its threshold set to mu_d(h)."""
-    th = bind_thickness(thickness, law)
-    mu_s_h, mu_d_h = float(th.mu_s(h)), float(th.mu_d(h))
-    flow_law = law_at_thickness(law, th, h)
+    law: FrictionLaw, thickness: AnyThickness | None, h: float, model: ThicknessModel
+) -> tuple[float, float, FrictionLaw, FrictionLaw | None]:
+    """mu_s(h), mu_d(h), the flowing law and the stopping law.
+
+    "threshold": the flowing law is the law with its threshold set to mu_d(h), and no
+    separate stopping law. "arrest": the flowing law is the bulk law; below mu_d(h)
+    the layer obeys the law with threshold mu_d(h), which decelerates it to rest
+    (None when that is the bulk law already).
+    """
+    mu_s_h, mu_d_h, flow_law = layer_thresholds_of(law, thickness, h, model)
+    stop_law = None
+    if flow_law is not None and model == "arrest" and mu_d_h > flow_law.mu_min:
+        stop_law = _with_threshold(law, mu_d_h)  # "arrest": only below mu_d(h)
+        flow_law = None if stop_law is None else flow_law
     if flow_law is None:
         msg = (
             f"mu_d(h)={mu_d_h:.6g} at h={h} m leaves the law no flowing branch "
             f"(mu_d(h) >= the law's maximum {law.mu_max:.6g})"
         )
         raise ValueError(msg)
-    return mu_s_h, mu_d_h, flow_law
+    return mu_s_h, mu_d_h, flow_law, stop_law
+
+
+def _with_threshold(law: FrictionLaw, mu_d: float) -> FrictionLaw | None:
+    """The law with its threshold set to mu_d, or None if it leaves no flowing branch."""
+    try:
+        return law.with_threshold(mu_d)
+    except ValueError:
+        return None
 
 
 def _local_thresholds(
@@ -279,6 +315,7 @@ def solve_incline_transient(
     options: TransientOptions | None = None,
     on_snapshot: SnapshotCallback | None = None,
     threshold: AnyThreshold | None = None,
+    thickness_model: ThicknessModel = "arrest",
 ) -> TransientResult:
     r"""Start-up, steady flow and arrest of a layer on an inclined plane.
 
@@ -293,8 +330,7 @@ def solve_incline_transient(
         Grain diameter d (m), grain density rho_p (kg/m^3), packing fraction phi and
         gravity g (m/s^2) > 0.
     law : FrictionLaw
-        mu(I) (dimensionless). The flowing layer uses the law with its threshold set
-        to mu_d(h) (continuum.laws.thickness.law_at_thickness).
+        mu(I) (dimensionless), the bulk law of the flowing grains.
     alpha_deg : float or callable
         Slope (deg) in (0, 90), or a function of time t (s) returning it
         (e.g. :class:`SlopeRamp`).
@@ -324,6 +360,11 @@ def solve_incline_transient(
         mu_d(z) = kappa mu_s(z) inside the layer (continuum.laws.nonlocal_threshold),
         evaluated at the faces; exclusive with ``thickness``. The layer's start and
         arrest thresholds are then its minima (no depth can flow); Jop or eq. (6) law.
+    thickness_model : {'arrest', 'threshold'}
+        How ``thickness`` acts (continuum.laws.thickness.layer_thresholds_of). 'arrest'
+        (default): the bulk law while tan(alpha) > mu_d(h), the law with threshold
+        mu_d(h) below (the layer decelerates and stops). 'threshold': the law with
+        threshold mu_d(h) at every slope.
 
     Returns
     -------
@@ -340,7 +381,8 @@ def solve_incline_transient(
     opts = options if options is not None else TransientOptions()
     # the problem: checked inputs, slope history, the layer's thresholds mu_s(h), mu_d(h)
     layer = _incline_layer(material, law, alpha_deg, h, n_cells, n_eff, pressure, thickness,
-                           t_end, u_initial, threshold)  # fmt: skip
+                           t_end, u_initial, threshold,
+                           check_thickness_model(thickness_model))  # fmt: skip
     # the column (no slip at the base, a traction on the surface) and its forcing at t = 0
     col = MomentumColumn(layer.n_cells, layer.h, material.rho, top="traction", newton=opts.newton)
     run = _InclineRun("incline", col, Recorder(opts.snapshot_dt, on_snapshot), opts,
@@ -374,7 +416,7 @@ def _set_slope(run: _InclineRun, layer: _InclineLayer, t: float) -> InclineForci
     """Set the column's forcing to the slope alpha(t) (t in s)."""
     f = incline_forcing(run.col.z_faces, layer.h, layer.material, layer.alpha_of_t(t),
                         layer.pressure)  # fmt: skip
-    run.col.set_forcing(layer.flow_law, f.p_faces, f.body, f.top, layer.material.d,
+    run.col.set_forcing(layer.law_at(f.alpha_deg), f.p_faces, f.body, f.top, layer.material.d,
                         layer.material.rho_p, layer.n_eff, run.opts.i_reg)  # fmt: skip
     return f
 

@@ -131,6 +131,16 @@ class _Curve:
         t = self.tan_theta(h)
         return t if self.curve == "stop" else self.kappa * t
 
+    def _tan_thick(self) -> float:
+        # tan(theta_1), the thick-layer limit of both closed forms; TabulatedThickness overrides
+        return float(self.tan_1)  # type: ignore[attr-defined]
+
+    @property
+    def mu_d_thick(self) -> float:
+        """The thick-layer limit of mu_d(h), h -> infinity (dimensionless)."""
+        t = self._tan_thick()
+        return t if self.curve == "stop" else self.kappa * t
+
     def h_start(self, alpha_deg: ArrayLike) -> NDArray[np.float64]:
         """Thickest layer that stays at rest at slope alpha (m): mu_s(h_start) = tan(alpha)."""
         t = _tan_alpha(alpha_deg)
@@ -374,6 +384,9 @@ class TabulatedThickness(_Curve):
         except ValueError as exc:
             raise ValueError(f"{path}: {exc}") from None
 
+    def _tan_thick(self) -> float:
+        return math.tan(math.radians(self.theta_deg[-1]))
+
     def tan_theta(self, h: ArrayLike) -> NDArray[np.float64]:
         """Interpolated tan(theta(h)) for h in metres (constant outside the data)."""
         hh = _thickness_array(h)
@@ -470,6 +483,59 @@ def bind_thickness(thickness: AnyThickness | None, law: FrictionLaw) -> AnyThick
         msg = f"thickness={thickness!r} is not a thickness law"
         raise ValueError(msg)
     return thickness
+
+
+ThicknessModel = Literal["arrest", "threshold"]
+THICKNESS_MODELS: tuple[str, ...] = ("arrest", "threshold")
+
+
+def check_thickness_model(model: str) -> ThicknessModel:
+    """The thickness model, checked: "arrest" (the default) or "threshold"."""
+    if model not in THICKNESS_MODELS:
+        msg = f"thickness_model={model!r} is not valid: use 'arrest' or 'threshold'"
+        raise ValueError(msg)
+    return model  # type: ignore[return-value]
+
+
+def layer_thresholds_of(
+    law: FrictionLaw, thickness: AnyThickness | None, h: float, model: ThicknessModel
+) -> tuple[float, float, FrictionLaw | None]:
+    r"""(mu_s(h), mu_d(h), the law a flowing layer obeys) for a layer of thickness h (m).
+
+    Two ways for the thickness law to act (docs/continuum.md, "Thickness laws"):
+
+    * ``"arrest"`` (the default): the thickness law decides where a *flowing state
+      exists*, not how it flows. A flowing layer stops when
+      :math:`\tan\alpha \le \mu_d(h)`, a layer at rest starts when
+      :math:`\tan\alpha > \mu_s(h)` (seed, "Non-local effects" i, with
+      :math:`\mu_d = \kappa\mu_s`), and while it flows the grains obey the bulk law:
+      the law with its threshold set to the thick-layer limit :math:`\mu_d(\infty)`
+      of the curve (``mu_d_thick``: tan theta_1 of the Forterre–Pouliquen curve, the
+      Jop law's mu_s for the glass beads). A uniform layer then keeps the
+      Forterre–Pouliquen flow rule, Fr finite down to h_stop (Forterre & Pouliquen
+      2003), and shears in depth as the DEM chute flows do near arrest. The arrest is
+      a layer-scale closure: the grain model does not derive it.
+    * ``"threshold"``: the law's threshold is replaced by mu_d(h) for the whole layer
+      (:func:`law_at_thickness`); Fr then vanishes at h_stop.
+
+    The law is ``None`` when the threshold (mu_d(h), or mu_d(infinity)) leaves it no
+    flowing branch.
+    """
+    th = bind_thickness(thickness, law)
+    mu_s_h, mu_d_h = float(th.mu_s(h)), float(th.mu_d(h))
+    if check_thickness_model(model) == "threshold" or isinstance(th, NoThickness):
+        return mu_s_h, mu_d_h, law_at_thickness(law, th, h)
+    bulk = _with_threshold_or_none(law, th.mu_d_thick)
+    if bulk is None:
+        return mu_s_h, mu_d_h, None
+    return max(mu_s_h, bulk.mu_min), max(mu_d_h, bulk.mu_min), bulk
+
+
+def _with_threshold_or_none(law: FrictionLaw, mu_d: float) -> FrictionLaw | None:
+    try:
+        return law.with_threshold(mu_d)
+    except ValueError:
+        return None
 
 
 def law_at_thickness(law: FrictionLaw, thickness: AnyThickness, h: float) -> FrictionLaw | None:

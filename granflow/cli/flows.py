@@ -201,7 +201,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n-points", type=int, default=201, help="grid points (default 201)")
     add_material_options(p)
     add_law_options(p)
-    add_thickness_options(p)
+    add_thickness_options(p, model=True)
     add_nonlocal_options(p, fluidity=True)
     add_output_options(p)
     p.set_defaults(func=run_incline)
@@ -248,7 +248,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--pressure", choices=("modified", "hydrostatic"), default="modified")
     add_material_options(q)
     add_law_options(q)
-    add_thickness_options(q)
+    add_thickness_options(q, model=True)
     add_nonlocal_options(q, fluidity=True)
     add_output_options(q)
     _set_help(
@@ -349,6 +349,7 @@ def run_incline(args: argparse.Namespace) -> int:
         "fluidity": fluidity,
         "n_eff": args.n_eff,
         "n_points": args.n_points,
+        "thickness_model": args.thickness_model,
     }
     r = solve_incline(args.alpha, args.h, law, material, pressure=args.pressure, **kw)
     if args.csv:
@@ -489,6 +490,7 @@ def hstop_flow_rule(
         pressure=args.pressure,
         threshold=threshold,
         fluidity=fluidity,
+        thickness_model=args.thickness_model,
     )
 
 
@@ -555,6 +557,7 @@ def hstop_json(
         },
         "n_eff": echo(args.n_eff),
         "nonlocal": getattr(args, "nonlocal_mode", "none"),
+        "thickness_model": args.thickness_model,
         "units": copy.deepcopy(HSTOP_UNITS),
     }
     fl = getattr(args, "fluidity_model", None)

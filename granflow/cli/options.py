@@ -157,8 +157,11 @@ def law_from_args(args: argparse.Namespace) -> FrictionLaw:
     return law
 
 
-def add_thickness_options(parser: argparse.ArgumentParser) -> None:
-    """The thickness law mu_s(h), mu_d(h); without these there is no thickness dependence."""
+def add_thickness_options(parser: argparse.ArgumentParser, *, model: bool = False) -> None:
+    """The thickness law mu_s(h), mu_d(h); without these there is no thickness dependence.
+
+    ``model``: also ``--thickness-model`` (how the law acts on a depth-resolved layer).
+    """
     g = parser.add_argument_group(
         "thickness law (mu_d(h) = kappa mu_s(h); default: none, thresholds independent of h)"
     )
@@ -186,6 +189,16 @@ def add_thickness_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--thickness-data", metavar="FILE.csv", help="tabulated curve, columns h (m) and theta_deg"
     )
+    if model:
+        g.add_argument(
+            "--thickness-model",
+            choices=("arrest", "threshold"),
+            default="arrest",
+            help="arrest (default): mu_d(h), mu_s(h) decide where the layer stops and "
+            "starts, and it flows on the bulk law (Fr finite down to h_stop, the "
+            "Forterre-Pouliquen flow rule); threshold: the law's threshold is mu_d(h) "
+            "in the whole layer (Fr -> 0 at h_stop)",
+        )
 
 
 def _kappa_arg(text: str) -> float | str:

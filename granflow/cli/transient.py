@@ -34,7 +34,7 @@ from continuum.flows.transient import (
     solve_incline_transient,
     solve_shear_transient,
 )
-from continuum.laws.thickness import bind_thickness, law_at_thickness
+from continuum.laws.thickness import layer_thresholds_of
 from continuum.material import Material
 from granflow.cli import UsageError
 from granflow.cli.checks import check_count
@@ -152,7 +152,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ramp-time", type=float, metavar="T", help="ramp duration (up + down), s")
     add_material_options(p)
     add_law_options(p)
-    add_thickness_options(p)
+    add_thickness_options(p, model=True)
     add_nonlocal_options(p)
     _add_numerics(p, 200)
     add_output_options(p)
@@ -277,6 +277,7 @@ def _steady_branch(alpha, args, law, material, thickness, threshold=None):
     for a in angles:
         s = solve_incline(a, args.h, law, material, thickness=thickness, n_eff=args.n_eff,
                           pressure=args.pressure, threshold=threshold,
+                          thickness_model=args.thickness_model,
                           n_points=2 if threshold is None else 201)  # fmt: skip
         means.append(s.u_mean if s.state == "flowing" and s.u_mean is not None else np.nan)
     return angles, np.asarray(means)
@@ -303,7 +304,8 @@ def run_incline_transient(args: argparse.Namespace) -> int:
     if args.from_alpha is not None:
         start = solve_incline(args.from_alpha, args.h, law, material, thickness=thickness,
                               n_eff=args.n_eff, pressure=args.pressure, z=z,
-                              threshold=threshold)  # fmt: skip
+                              threshold=threshold,
+                              thickness_model=args.thickness_model)  # fmt: skip
         if start.state != "flowing" or start.u is None:
             msg = f"--from-alpha {args.from_alpha}: no steady flow there (state {start.state})"
             raise UsageError(msg)
@@ -316,6 +318,7 @@ def run_incline_transient(args: argparse.Namespace) -> int:
             material, law, alpha_deg=alpha, h=args.h, n_cells=args.cells, n_eff=args.n_eff,
             pressure=args.pressure, thickness=thickness, t_end=t_end, u_initial=u0,
             options=opts, on_snapshot=_Snapshots(stream, bar), threshold=threshold,
+            thickness_model=args.thickness_model,
         )  # fmt: skip
     finally:
         bar.close()
@@ -324,6 +327,7 @@ def run_incline_transient(args: argparse.Namespace) -> int:
     summary.update(echo({"alpha_deg": args.alpha, "h": args.h}))
     summary["pressure"] = args.pressure
     summary["nonlocal"] = args.nonlocal_mode
+    summary["thickness_model"] = None if thickness is None else args.thickness_model
     reference = None
     if result.status == "steady" and threshold is not None:  # the steady local profile
         reference = solve_incline(args.alpha, args.h, law, material, n_eff=args.n_eff,
@@ -333,7 +337,7 @@ def run_incline_transient(args: argparse.Namespace) -> int:
         err = float(np.sqrt(np.sum((result.u_final - reference) ** 2) / np.sum(reference**2)))
         summary["l2_error_vs_steady"] = err
     elif result.status == "steady" and result.thresholds:
-        law_h = law_at_thickness(law, bind_thickness(thickness, law), args.h) or law
+        law_h = layer_thresholds_of(law, thickness, args.h, args.thickness_model)[2] or law
         i_flow = float(law_h.inverse(math.tan(math.radians(args.alpha))))
         reference = incline_closed_form(result.z, args.alpha, args.h, i_flow, material,
                                         n_eff=args.n_eff, pressure=args.pressure).u  # fmt: skip

@@ -249,11 +249,15 @@ def compare_chute_threshold(
     *,
     pressure: PressureModel = "modified",
     fluidity: Any = None,
+    thickness: Any = None,
+    thickness_model: str = "arrest",
 ) -> ThresholdComparison:
     """The law with a uniform (``threshold=None``) or local threshold profile
     (continuum.laws.nonlocal_threshold, lengths in d) on the DEM heights, or with the
     non-local ``fluidity`` model (continuum.laws.fluidity), solved on 801 uniform points
-    and interpolated (linearly) onto the DEM heights."""
+    and interpolated (linearly) onto the DEM heights, or with a thickness law
+    (``thickness``, lengths in d) acting as ``thickness_model`` ("arrest" or "threshold",
+    continuum.laws.thickness.layer_thresholds_of)."""
     mat, z, u_dem = _dem_grid(profile)
     if fluidity is not None:
         rf = solve_incline(profile.alpha_deg, profile.h, law, mat, pressure=pressure,
@@ -262,7 +266,8 @@ def compare_chute_threshold(
         r = replace(rf, u=u_on, z=z)
     else:
         r = solve_incline(profile.alpha_deg, profile.h, law, mat, pressure=pressure, z=z,
-                          threshold=threshold)  # fmt: skip
+                          threshold=threshold, thickness=thickness,
+                          thickness_model=thickness_model)  # fmt: skip
     shape_dem = _normalised(u_dem)
     if r.u is None or not np.any(r.u > 0.0):
         u_model = np.full_like(u_dem, u_dem[0])

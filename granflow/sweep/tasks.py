@@ -279,6 +279,13 @@ def _incline_defaults() -> tuple[Param, ...]:
         Param("thickness_l", "float", math.nan, "thickness law: length L (m)"),
         Param("curve", "str", "stop", "thickness law describes", ("stop", "start")),
         Param("kappa", "float", 1.0, "mu_d(h) / mu_s(h), in (0, 1]"),
+        Param(
+            "thickness_model",
+            "str",
+            "arrest",
+            "how the thickness law acts: stop/start only (arrest) or the layer's threshold",
+            ("arrest", "threshold"),
+        ),
     )
 
 
@@ -355,6 +362,7 @@ def incline_task(params: Mapping[str, Any], seed: np.random.SeedSequence) -> Out
         n_eff=params["n_eff"],
         pressure=params["pressure"],
         n_points=params["n_points"],
+        thickness_model=params["thickness_model"],
     )
     d = r.to_dict()
     out: Outputs = {

@@ -166,14 +166,16 @@ def test_grid_independence_of_integrals():
     assert r1.u[0] == pytest.approx(np.interp(0.5 * h, r2.z, r2.u), rel=1e-5)
 
 
-def test_states_and_hysteresis_window():
+@pytest.mark.parametrize("model", ["arrest", "threshold"])
+def test_states_and_hysteresis_window(model):
     fp = ForterrePouliquen(20.9, 32.76, 2 * D, curve="stop", kappa=0.93)
     alpha = 26.0
     hs, hst = float(fp.h_stop(alpha)), float(fp.h_start(alpha))
     assert 0 < hs < hst
-    below = solve_incline(alpha, 0.8 * hs, JOP_GLASS_BEADS, MAT, thickness=fp)
-    window = solve_incline(alpha, 0.5 * (hs + hst), JOP_GLASS_BEADS, MAT, thickness=fp)
-    above = solve_incline(alpha, 1.5 * hst, JOP_GLASS_BEADS, MAT, thickness=fp)
+    kw = {"thickness": fp, "thickness_model": model}
+    below = solve_incline(alpha, 0.8 * hs, JOP_GLASS_BEADS, MAT, **kw)
+    window = solve_incline(alpha, 0.5 * (hs + hst), JOP_GLASS_BEADS, MAT, **kw)
+    above = solve_incline(alpha, 1.5 * hst, JOP_GLASS_BEADS, MAT, **kw)
     assert (below.state_from_rest, below.state_from_flow) == ("static", "static")
     assert (window.state_from_rest, window.state_from_flow) == ("static", "flowing")
     assert window.bistable
@@ -181,10 +183,15 @@ def test_states_and_hysteresis_window():
     assert below.u_surface == 0.0
     assert np.all(below.u == 0.0)
     assert window.u_surface > 0.0
-    # just above h_stop, I is small and grows with h
-    assert 0 < window.i_flow < above.i_flow
-    # the law's threshold follows mu_d(h)
-    assert window.law.mu_s == pytest.approx(float(fp.mu_d(0.5 * (hs + hst))))
+    assert window.to_dict()["thickness_model"] == model
+    if model == "threshold":
+        # just above h_stop, I is small and grows with h; the threshold follows mu_d(h)
+        assert 0 < window.i_flow < above.i_flow
+        assert window.law.mu_s == pytest.approx(float(fp.mu_d(0.5 * (hs + hst))))
+    else:
+        # the bulk law at every thickness: I is that of the thick layer, tan theta_1
+        assert window.i_flow == above.i_flow > 0
+        assert window.law.mu_s == pytest.approx(math.tan(math.radians(20.9)), rel=1e-15)
 
 
 def test_accelerating_state():
@@ -204,9 +211,14 @@ def test_accelerating_state():
     steep = ForterrePouliquen(20.9, 40.0, 2 * D)
     t = solve_incline(38.0, 0.1 * D, JOP_GLASS_BEADS, MAT, thickness=steep)
     assert t.state == "static"  # tan 38 < mu_d(0.1 d)
-    t2 = solve_incline(39.9, 0.01 * D, JOP_GLASS_BEADS, MAT, thickness=steep)
+    kw = {"thickness": steep, "thickness_model": "threshold"}
+    t2 = solve_incline(39.9, 0.01 * D, JOP_GLASS_BEADS, MAT, **kw)
     assert t2.law is None
     assert t2.state in ("static", "accelerating")
+    # "arrest" keeps the bulk law: a layer that may flow (tan 36 > mu_d(2 d)) runs away
+    t3 = solve_incline(36.0, 2 * D, JOP_GLASS_BEADS, MAT, thickness=steep)
+    assert t3.law is not None
+    assert t3.state == "accelerating"
 
 
 def test_flow_rule_closed_form_jop_forterre_pouliquen():
@@ -222,7 +234,9 @@ def test_flow_rule_closed_form_jop_forterre_pouliquen():
     ratios = np.array([1.2, 2.0, 4.0, 10.0, 40.0])
     hh = hs[:, None] * ratios[None, :]
     n = 2.0
-    rule = flow_rule(alphas, hh, law, fp, MAT, n_eff=n, pressure="hydrostatic")
+    rule = flow_rule(
+        alphas, hh, law, fp, MAT, n_eff=n, pressure="hydrostatic", thickness_model="threshold"
+    )
     assert np.all(rule.state == "flowing")
     np.testing.assert_allclose(rule.h_over_h_stop, np.broadcast_to(ratios, hh.shape), rtol=1e-12)
     expected = (
@@ -244,15 +258,45 @@ def test_flow_rule_closed_form_jop_forterre_pouliquen():
         n_eff=n,
         pressure="hydrostatic",
         z=[0.0],
+        thickness_model="threshold",
     )
     assert big.froude / 1e4 == pytest.approx(beta, rel=2e-3)
     # the modified pressure only shifts the rule slightly for h >> d
-    mod = flow_rule(alphas, hh, law, fp, MAT, n_eff=n)
+    mod = flow_rule(alphas, hh, law, fp, MAT, n_eff=n, thickness_model="threshold")
     assert np.all(np.abs(mod.froude / rule.froude - 1) < 3.0 * D / hh + 1e-12)
     # below h_stop: static, Fr = 0
     low = flow_rule([24.0], [0.5 * float(fp.h_stop(24.0))], law, fp, MAT)
     assert low.state[0, 0] == "static"
     assert low.froude[0, 0] == 0.0
+
+
+def test_flow_rule_arrest_model_is_forterre_pouliquen_exactly():
+    """The default "arrest" thickness model, Jop law + Forterre-Pouliquen stop curve with
+    tan theta_1 = mu_s and tan theta_2 = mu_2, hydrostatic P: the layer flows on the bulk
+    law, I = I0 (tan a - mu_s)/(mu_2 - tan a) = I0 L / h_stop, so
+    Fr = (2/5) sqrt(phi/N) I0 h / d = beta h / h_stop at every h > h_stop, with
+    beta = (2/5) sqrt(phi/N) I0 L / d; Fr = 0 below h_stop, and finite (beta) at it."""
+    length = 3 * D
+    fp = ForterrePouliquen(20.9, 32.76, length, curve="stop")
+    law = JOP_GLASS_BEADS
+    alphas = np.array([22.0, 24.0, 26.0, 28.0, 31.0])
+    hs = fp.h_stop(alphas)
+    ratios = np.array([0.5, 0.999, 1.001, 1.5, 2.0, 5.0, 20.0])
+    hh = hs[:, None] * ratios[None, :]
+    n = 2.0
+    rule = flow_rule(alphas, hh, law, fp, MAT, n_eff=n, pressure="hydrostatic")
+    beta = 0.4 * math.sqrt(MAT.phi / n) * law.i0 * length / D
+    flows = ratios > 1.0
+    assert np.all(rule.state[:, flows] == "flowing")
+    assert np.all(rule.state[:, ~flows] == "static")
+    assert np.all(rule.froude[:, ~flows] == 0.0)
+    np.testing.assert_allclose(
+        rule.froude[:, flows], beta * rule.h_over_h_stop[:, flows], rtol=1e-10
+    )
+    # the old layer-wide threshold misses it by far near h_stop (Fr -> 0 there)
+    old = flow_rule(alphas, hh, law, fp, MAT, n_eff=n, pressure="hydrostatic",
+                    thickness_model="threshold")  # fmt: skip
+    assert np.all(old.froude[:, 2] < 0.01 * rule.froude[:, 2])
 
 
 def test_threshold_curves_exponential_form():

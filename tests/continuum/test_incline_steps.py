@@ -103,12 +103,16 @@ def test_layer_thresholds_without_thickness_law_are_the_laws_own():
 
 def test_layer_thresholds_follow_the_thickness_law():
     fp = ForterrePouliquen(20.9, 32.76, 2 * D, curve="stop", kappa=0.9)
-    mu_s, mu_d, law_h = layer_thresholds(H, JOP_GLASS_BEADS, fp)
     t1, t2 = math.tan(math.radians(20.9)), math.tan(math.radians(32.76))
-    assert mu_d == pytest.approx(t1 + (t2 - t1) / (1.0 + H / (2 * D)), rel=1e-14)
-    assert mu_s == pytest.approx(mu_d / 0.9, rel=1e-14)
-    assert law_h.mu_min == mu_d
-    assert law_h.mu_max == JOP_GLASS_BEADS.mu_max
+    for model in ("arrest", "threshold"):
+        mu_s, mu_d, law_h = layer_thresholds(H, JOP_GLASS_BEADS, fp, model)
+        assert mu_d == pytest.approx(t1 + (t2 - t1) / (1.0 + H / (2 * D)), rel=1e-14)
+        assert mu_s == pytest.approx(mu_d / 0.9, rel=1e-14)
+        # "threshold": the law's threshold is mu_d(h); "arrest": the thick-layer tan theta_1
+        assert law_h.mu_min == (mu_d if model == "threshold" else pytest.approx(t1, rel=1e-15))
+        assert law_h.mu_max == JOP_GLASS_BEADS.mu_max
+    with pytest.raises(ValueError, match="thickness_model"):
+        layer_thresholds(H, JOP_GLASS_BEADS, fp, "layer")
 
 
 def test_inertial_number_from_law_inverts_the_law():

@@ -199,27 +199,52 @@ def test_arrest_below_mu_d_and_stopping_time():
 # ----------------------------------------------------------------------------- thresholds
 
 
-def test_layer_at_rest_starts_only_above_mu_s():
+@pytest.mark.parametrize("model", ["arrest", "threshold"])
+def test_layer_at_rest_starts_only_above_mu_s(model):
     # 25 deg: mu_d(h) < tan < mu_s(h): bistable; 28 deg: above mu_s(h)
-    rest = solve_incline_transient(M, EXP, alpha_deg=25.0, h=H_THICK, n_cells=20, thickness=THICK)
+    kw = {"thickness": THICK, "thickness_model": model}
+    rest = solve_incline_transient(M, EXP, alpha_deg=25.0, h=H_THICK, n_cells=20, **kw)
     assert rest.status == "static"
     assert rest.converged
     assert rest.events == ()
     assert np.all(rest.u == 0.0)
     assert rest.thresholds["mu_d_h"] < math.tan(math.radians(25.0)) < rest.thresholds["mu_s_h"]
-    moving = solve_incline_transient(M, EXP, alpha_deg=28.0, h=H_THICK, n_cells=12, thickness=THICK)
+    moving = solve_incline_transient(M, EXP, alpha_deg=28.0, h=H_THICK, n_cells=12, **kw)
     assert moving.status == "steady", moving.message
     # a layer already flowing at 25 deg keeps flowing (the other branch of the loop)
     z = (np.arange(20) + 0.5) * H_THICK / 20
-    u_28 = solve_incline(28.0, H_THICK, EXP, M, thickness=THICK, z=z).u
+    u_28 = solve_incline(28.0, H_THICK, EXP, M, z=z, **kw).u
     kept = solve_incline_transient(
-        M, EXP, alpha_deg=25.0, h=H_THICK, n_cells=20, thickness=THICK, u_initial=u_28
+        M, EXP, alpha_deg=25.0, h=H_THICK, n_cells=20, u_initial=u_28, **kw
     )
     assert kept.status == "steady", kept.message
-    law_h = EXP.with_threshold(float(THICK.mu_d(H_THICK)))
-    i_flow = float(law_h.inverse(math.tan(math.radians(25.0))))
+    # the flowing law: the threshold mu_d(h) ("threshold") or the thick-layer mu_d ("arrest")
+    mu_flow = float(THICK.mu_d(H_THICK)) if model == "threshold" else THICK.mu_d_thick
+    i_flow = float(EXP.with_threshold(mu_flow).inverse(math.tan(math.radians(25.0))))
     ref = incline_closed_form(kept.z, 25.0, H_THICK, i_flow, M).u
     assert _l2_rel(kept.u_final, ref) < 2e-3
+
+
+def test_arrest_model_stops_a_fast_layer_below_h_stop():
+    """'arrest': a layer flowing at the bulk law's speed, thinner than h_stop(alpha),
+    decelerates on the law with threshold mu_d(h) and stops; the same layer just
+    thicker than h_stop keeps the bulk law's profile."""
+    alpha = 24.0
+    h_stop = float(THICK.h_stop(alpha))
+    z = np.arange(20) + 0.5
+    for factor, status in ((0.9, "arrested"), (1.1, "steady")):
+        h = factor * h_stop
+        u0 = solve_incline(26.0, h, EXP, M, thickness=THICK, z=z * h / 20).u
+        r = solve_incline_transient(
+            M, EXP, alpha_deg=alpha, h=h, n_cells=20, thickness=THICK, u_initial=u0
+        )
+        assert r.status == status, r.message
+        if status == "steady":
+            i_flow = float(
+                EXP.with_threshold(THICK.mu_d_thick).inverse(math.tan(math.radians(alpha)))
+            )
+            ref = incline_closed_form(r.z, alpha, h, i_flow, M).u
+            assert _l2_rel(r.u_final, ref) < 2e-3
 
 
 def test_no_thickness_law_rest_below_law_threshold():
@@ -228,7 +253,8 @@ def test_no_thickness_law_rest_below_law_threshold():
     assert r.thresholds["mu_s_h"] == r.thresholds["mu_d_h"] == EXP.mu_d
 
 
-def test_slow_ramp_traces_hysteresis_loop():
+@pytest.mark.parametrize("model", ["arrest", "threshold"])
+def test_slow_ramp_traces_hysteresis_loop(model):
     ramp = SlopeRamp(22.0, 29.0, 30.0)
     r = solve_incline_transient(
         M,
@@ -239,6 +265,7 @@ def test_slow_ramp_traces_hysteresis_loop():
         thickness=THICK,
         t_end=30.0,
         options=TransientOptions(dt_max=0.15),
+        thickness_model=model,
     )
     assert r.status == "completed", r.message
     kinds = [e.kind for e in r.events]
@@ -258,8 +285,13 @@ def test_slow_ramp_traces_hysteresis_loop():
     assert np.all(hist.u_mean[falling] > 0.0)
     # the falling branch is quasi-steady: close to the steady mean velocity at 26 deg
     k = int(np.argmin(np.abs(np.where(~up, hist.alpha_deg, np.inf) - 26.0)))
-    steady = solve_incline(hist.alpha_deg[k], H_THICK, EXP, M, thickness=THICK)
-    assert hist.u_mean[k] == pytest.approx(steady.u_mean, rel=0.05)
+    steady = solve_incline(
+        hist.alpha_deg[k], H_THICK, EXP, M, thickness=THICK, thickness_model=model
+    )
+    # "arrest" flows faster, on the bulk law, and lags the ramp more (measured 5.1 %)
+    assert hist.u_mean[k] == pytest.approx(
+        steady.u_mean, rel=0.05 if model == "threshold" else 0.07
+    )
 
 
 def test_accelerating_above_mu_max():

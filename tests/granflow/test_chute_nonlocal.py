@@ -74,3 +74,25 @@ def test_fitted_decay_length_is_a_fraction_of_a_grain(dem):
     )
     assert misfit <= uniform + 1e-12
     assert uniform - misfit < spread**2
+
+
+@pytest.mark.parametrize("alpha", [21, 25])
+def test_arrest_thickness_model_flows_as_the_uniform_law_above_h_stop(dem, alpha):
+    """The derived stop curve as a thickness law: both DEM layers are thicker than its
+    h_stop (1.35 and 20 h_stop), so the default "arrest" model gives the uniform law's
+    profile exactly (its threshold tan theta_1 = mu_d of the fitted law), inside the DEM's
+    tolerances; the layer-wide "threshold" model slows the 21 deg layer by far more than
+    the u_s uncertainty."""
+    law, profiles, fp, spread = dem
+    p = profiles[alpha]
+    assert p.h > float(fp.h_stop(float(alpha)))
+    uniform = compare_chute_threshold(p, law)
+    arrest = compare_chute_threshold(p, law, thickness=fp)
+    assert arrest.u_surface_model == pytest.approx(uniform.u_surface_model, rel=1e-12)
+    assert arrest.shape_rms == pytest.approx(uniform.shape_rms, rel=1e-9)
+    assert arrest.shape_rms < spread
+    err = surface_velocity_error(p, law)
+    assert abs(arrest.u_surface_model / arrest.u_surface_dem - 1.0) < 4.0 * err
+    layer = compare_chute_threshold(p, law, thickness=fp, thickness_model="threshold")
+    if alpha == 21:
+        assert layer.u_surface_model / layer.u_surface_dem < 1.0 - 10.0 * err

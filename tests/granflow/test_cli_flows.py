@@ -115,6 +115,32 @@ def test_incline_text_and_accelerating(capsys):
     assert out["status"] == "no_steady_state"
 
 
+GLASS_FP = ["--law", "jop", "--thickness-curve", "stop", "--theta-1", "20.9", "--theta-2"]
+GLASS_FP += ["32.76", "--thickness-l", "0.000825", "--pressure", "hydrostatic"]
+
+
+@pytest.mark.parametrize(
+    ("model", "expected"),
+    [
+        # the issue's measurement of the layer-wide threshold: Fr = 0.054, 0.52 at 1.5, 5 h_stop
+        ("threshold", (0.054, 0.52)),
+        # the default: Fr = beta' h / h_stop with beta' = (2/5) sqrt(phi) I0 L / d = 0.1427
+        ("arrest", (0.1427 * 1.5, 0.1427 * 5)),
+    ],
+)
+def test_incline_thickness_models_on_the_glass_beads_flow_rule(capsys, model, expected):
+    h_stop = float(ForterrePouliquen(20.9, 32.76, 0.000825).h_stop(25.0))
+    froude = []
+    for ratio in (1.5, 5.0):
+        argv = ["incline", "--alpha", "25", "--h", repr(ratio * h_stop), *GLASS_FP, "--json"]
+        if model == "threshold":
+            argv[-1:-1] = ["--thickness-model", "threshold"]
+        out = run_json(capsys, argv)
+        assert out["thickness_model"] == model
+        froude.append(out["froude"])
+    np.testing.assert_allclose(froude, expected, rtol=5e-3)  # the issue gives 2 digits
+
+
 def test_hstop_json_csv_plot(tmp_path, capsys):
     png, csv_path = tmp_path / "h.png", tmp_path / "h.csv"
     out = run_json(

@@ -138,6 +138,7 @@ def test_hstop_json_has_the_documented_keys(hstop_result):
         "flow_rule",
         "n_eff",
         "nonlocal",
+        "thickness_model",
         "units",
         "plot",
     ]
