@@ -222,7 +222,8 @@ def report(result: PlaneShear) -> dict[str, Any]:
         for r in result.no_gravity + result.gravity
     ]  # fmt: skip
     solvers += [
-        {"name": f"band_thickness_curve N={c.n_eff:g}", "status": "ok",
+        {"name": f"band_thickness_curve N={c.n_eff:g}",
+         "status": "ok" if c.ok else next(st for st in c.status if st != "ok"),
          "message": f"band thickness at {c.p_wall_over_rho_g_d.size} wall pressures",
          "points": int(c.p_wall_over_rho_g_d.size)}
         for c in result.bands

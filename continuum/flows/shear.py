@@ -705,6 +705,12 @@ class BandCurve:
     gap_over_d: float
     v_wall: float
     n_eff: float
+    status: tuple[str, ...] = ()  # solve_shear's status at each point ("ok", ...)
+
+    @property
+    def ok(self) -> bool:
+        """Every point of the curve solved ("ok")."""
+        return all(s == "ok" for s in self.status)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -715,7 +721,19 @@ class BandCurve:
             "gap_over_d": self.gap_over_d,
             "v_wall": self.v_wall,
             "n_eff": self.n_eff,
+            "status": "ok" if self.ok else next(s for s in self.status if s != "ok"),
+            "message": self.message,
+            "point_status": list(self.status),
         }
+
+    @property
+    def message(self) -> str:
+        """How many points solved, in a sentence."""
+        bad = [k for k, s in enumerate(self.status) if s != "ok"]
+        n = len(self.status)
+        if not bad:
+            return f"band thickness at {n} wall pressures, every solve ok"
+        return f"{len(bad)} of {n} points did not solve (indices {bad}): see point_status"
 
 
 def band_thickness_curve(
@@ -726,11 +744,18 @@ def band_thickness_curve(
     v_wall: float,
     p_wall_over_rho_g_d: ArrayLike,
     n_eff: float = 1.0,
+    threshold: AnyThreshold | None = None,
 ) -> BandCurve:
-    """Band thickness (yield and 90 % definitions) at fixed V for each P_w / (rho g d)."""
+    """Band thickness (yield and 90 % definitions) at fixed V for each P_w / (rho g d).
+
+    With gravity, as :func:`solve_shear` (whose status each point keeps in ``status``);
+    ``threshold`` is its local threshold profile mu_d(zeta) (issue 14), the same at
+    every confinement.
+    """
     m = material
     x = np.atleast_1d(np.asarray(p_wall_over_rho_g_d, dtype=float))
     by, b9, mw = (np.empty_like(x) for _ in range(3))
+    status = []
     for k, xk in enumerate(x):
         r = solve_shear(
             law,
@@ -741,6 +766,8 @@ def band_thickness_curve(
             gravity=True,
             n_eff=n_eff,
             z=[0.0, gap],
+            threshold=threshold,
         )
         by[k], b9[k], mw[k] = r.band_yield / m.d, r.band_90 / m.d, r.tau / r.p_wall
-    return BandCurve(x, by, b9, mw, gap / m.d, v_wall, n_eff)
+        status.append(r.status)
+    return BandCurve(x, by, b9, mw, gap / m.d, v_wall, n_eff, tuple(status))

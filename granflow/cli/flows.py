@@ -659,14 +659,14 @@ def shear_threshold(args: argparse.Namespace, d: float) -> Any:
     if threshold is None and (args.theta_1 is not None or args.thickness_data is not None):
         msg = "shear has no layer thickness: --theta-1/--thickness-data need --nonlocal"
         raise UsageError(msg)
-    if threshold is not None and args.band_sweep:
-        msg = "--band-sweep is not available with --nonlocal (the sweep has one threshold)"
-        raise UsageError(msg)
     return threshold
 
 
-def shear_band_sweep(args: argparse.Namespace, law: Any, material: Any) -> Any:
-    """The band thickness over ``--band-sweep`` P_w/(rho g d) at ``--v-wall``, or None.
+def shear_band_sweep(
+    args: argparse.Namespace, law: Any, material: Any, threshold: Any = None
+) -> Any:
+    """The band thickness over ``--band-sweep`` P_w/(rho g d) at ``--v-wall``, or None;
+    with the local ``threshold`` profile of ``--nonlocal`` if given.
 
     Raises UsageError if the cell is driven at ``--tau``: the sweep is at fixed velocity.
     """
@@ -685,6 +685,7 @@ def shear_band_sweep(args: argparse.Namespace, law: Any, material: Any) -> Any:
         v_wall=args.v_wall,
         p_wall_over_rho_g_d=args.band_sweep,
         n_eff=args.n_eff,
+        threshold=threshold,
     )
 
 
@@ -745,10 +746,15 @@ def print_shear(r: Any, band: Any, args: argparse.Namespace, d: float) -> None:
         )
     print(f"  {r.message}")
     if band is not None:
-        for x, by, b9 in zip(
-            band.p_wall_over_rho_g_d, band.band_yield_over_d, band.band_90_over_d, strict=True
+        for x, by, b9, st in zip(
+            band.p_wall_over_rho_g_d,
+            band.band_yield_over_d,
+            band.band_90_over_d,
+            band.status,
+            strict=True,
         ):
-            print(f"  P_w/(rho g d)={x:8.4g}: band {by:.4g} d (yield), {b9:.4g} d (90%)")
+            note = "" if st == "ok" else f" [{st}]"
+            print(f"  P_w/(rho g d)={x:8.4g}: band {by:.4g} d (yield), {b9:.4g} d (90%){note}")
 
 
 def run_shear(args: argparse.Namespace) -> int:
@@ -773,7 +779,7 @@ def run_shear(args: argparse.Namespace) -> int:
         threshold=args.threshold,
         **shear_cell(args),
     )
-    band = shear_band_sweep(args, law, material)
+    band = shear_band_sweep(args, law, material, args.threshold)
     if args.csv:
         _write_columns(args.csv, r.columns())
     if args.plot:

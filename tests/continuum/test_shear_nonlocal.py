@@ -100,3 +100,30 @@ def test_threshold_shear_bad_law():
     assert r.state == "flowing"  # a subclass of a supported law is supported
     with pytest.raises(ValueError, match="local threshold"):
         solve_shear(object(), M, gap=GAP, p_wall=100.0, tau=40.0, threshold=prof)  # type: ignore[arg-type]
+
+
+def test_band_curve_with_a_threshold():
+    """band_thickness_curve(threshold=...): a zero decay length gives today's curve; a
+    threshold raised near the fixed wall ("base") can only thin the band, and every
+    point reports its status."""
+    from continuum.flows.shear import band_thickness_curve
+
+    law = JOP_GLASS_BEADS
+    x = [3.0, 10.0, 30.0]
+    kw = {"gap": GAP, "v_wall": 0.05, "p_wall_over_rho_g_d": x}
+    today = band_thickness_curve(law, M, **kw)
+    zero = band_thickness_curve(law, M, **kw, threshold=_profile(law, 0.0, "base"))
+    assert today.ok
+    assert zero.ok
+    assert zero.status == ("ok", "ok", "ok")
+    np.testing.assert_allclose(zero.band_yield_over_d, today.band_yield_over_d, rtol=1e-8)
+    # band_90 of the threshold path interpolates u linearly between the nodes of its
+    # 400-cell grid (0.1 d): measured within 0.0019 d of today's
+    np.testing.assert_allclose(zero.band_90_over_d, today.band_90_over_d, rtol=0, atol=0.01)
+    np.testing.assert_allclose(zero.mu_wall, today.mu_wall, rtol=1e-10)
+    strong = band_thickness_curve(law, M, **kw, threshold=_profile(law, 3.0, "base"))
+    assert strong.ok
+    assert np.all(strong.band_yield_over_d <= today.band_yield_over_d + 1e-12)
+    assert np.all(strong.mu_wall >= today.mu_wall - 1e-12)
+    assert strong.to_dict()["point_status"] == ["ok", "ok", "ok"]
+    assert strong.to_dict()["status"] == "ok"

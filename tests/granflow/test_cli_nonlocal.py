@@ -133,11 +133,30 @@ def test_shear_nonlocal_json_matches_api(capsys):
     assert plain["tau"] < out["tau"]  # a higher threshold at the walls needs more stress
 
 
+def test_shear_band_sweep_with_a_local_threshold(capsys):
+    """--band-sweep with --nonlocal: each point is solve_shear with the profile (gravity)."""
+    from continuum.flows.shear import solve_shear
+
+    t1, t2 = math.tan(math.radians(20.9)), math.tan(math.radians(32.76))
+    argv = ["shear", "--gap", "0.02", "--v-wall", "0.05", "--p-wall", "100", "--nonlocal"]
+    argv += ["base", "--decay-length", "3", "--theta-1", "20.9", "--theta-2", "32.76"]
+    out = run_json(capsys, [*argv, "--band-sweep", "10,100", "--json"])
+    band = out["band_sweep"]
+    assert band["point_status"] == ["ok", "ok"]
+    assert band["status"] == "ok"
+    prof = ExponentialThreshold(t1, t2 - t1, 3 * 5e-4)
+    for x, by in zip((10.0, 100.0), band["band_yield_over_d"], strict=True):
+        m = Material()
+        r = solve_shear(JOP_GLASS_BEADS, m, gap=0.02, p_wall=x * m.rho * m.g * m.d,
+                        v_wall=0.05, gravity=True, threshold=prof, z=[0.0, 0.02])  # fmt: skip
+        assert by == pytest.approx(r.band_yield / m.d, rel=1e-12)
+
+
 @pytest.mark.parametrize(
     ("extra", "word"),
     [
         (["--theta-1", "20.9"], "--nonlocal"),
-        (["--nonlocal", "walls", "--decay-length", "3", *CURVE, "--band-sweep", "1,10"], "band"),
+        (["--nonlocal", "walls", "--decay-length", "3", *CURVE, "--band-sweep", "-1"], "band"),
     ],
 )
 def test_shear_nonlocal_errors(extra, word, capsys):
