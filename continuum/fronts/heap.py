@@ -140,5 +140,6 @@ def heap_fill(
     if interface is not None:
         setup["interface_factor"] = float(interface.factor)
         setup["erosion_bound"] = "on" if interface.momentum_bound else "off"
+        setup["deposition"] = interface.deposition
     meas = measure_front(run)
     return ScenarioResult("heap", model, run, meas, None, math.nan, setup, run.status, run.message)

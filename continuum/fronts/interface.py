@@ -11,6 +11,10 @@ layer's inertial number I is the speed of its kicks in that unit.
 
   .. math:: D = k_x U_b\,\frac{(\mu_d - \mu_i)_+}{\tau_0(\mu_d - \mu_i)_+ + I}.
 
+  With a ``trap_time`` table (``deposition="grain"``) t_trap is instead the single grain's
+  own trapping time at the push I (:mod:`continuum.fronts.trapping`):
+  D = k_x U_b / t_trap(mu_i, I) where mu_i < mu_d.
+
 * **Erosion** only under a layer at least about h_e thick, and only when the kick beats
   the critical push speed v_c(mu_i) of a grain at rest in a hollow (mu_d < mu_i):
 
@@ -47,6 +51,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -95,11 +100,21 @@ class GrainExchange:
     momentum_bound : bool
         Cap E at :func:`erosion_momentum_bound` (module docstring); ``False`` keeps the
         kinematic kick rate alone.
+    trap_time : TrapTime or None
+        The single grain's trapping time (:func:`continuum.fronts.trapping.load_trap_time`)
+        for the deposition rate; None (default) keeps the bound t_trap <= tau_0 + I /
+        (mu_d - mu_i).
     """
 
     erosion_thickness: float = 1.0
     factor: float = 1.0
     momentum_bound: bool = True
+    trap_time: Any = None
+
+    @property
+    def deposition(self) -> str:
+        """"grain" (the single grain's trapping time) or "bound" (module docstring)."""
+        return "bound" if self.trap_time is None else "grain"
 
     def __post_init__(self) -> None:
         for name, lo, hi, text in (
@@ -138,7 +153,11 @@ class GrainExchange:
         wet = hh > 0.0
         tau0 = np.sqrt(2.0 * (1.0 - np.cos(np.arctan(np.asarray(mu_s, dtype=float)))))
         under = np.maximum(md - mi, 0.0)
-        dep = np.where(wet, self.factor * ub * under / (tau0 * under + i + 1e-300), 0.0)
+        if self.trap_time is None:
+            dep = np.where(wet, self.factor * ub * under / (tau0 * under + i + 1e-300), 0.0)
+        else:
+            t_trap = self.trap_time(np.minimum(mi, md), i)
+            dep = np.where(wet & (under > 0.0), self.factor * ub / t_trap, 0.0)
         kick = np.maximum(i - critical_push(mi, mu_s), 0.0)
         ero = np.where(wet & (mi > md), self.factor * self.ramp(hh) * ub * kick, 0.0)
         return ero, dep

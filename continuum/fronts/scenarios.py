@@ -328,6 +328,7 @@ def erodible_front(
         setup["interface_factor"] = float(interface.factor)
         setup["erosion_thickness"] = float(interface.erosion_thickness)
         setup["erosion_bound"] = "on" if interface.momentum_bound else "off"
+        setup["deposition"] = interface.deposition
     return ScenarioResult(
         "erodible", model, run, meas, None, math.nan, setup, run.status, run.message
     )

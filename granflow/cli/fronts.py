@@ -286,6 +286,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="on",
         help="cap erosion by the momentum the interface (at most mu_inf) can give (on)",
     )
+    gx.add_argument(
+        "--deposition",
+        choices=("bound", "grain"),
+        default="bound",
+        help="deposition time below mu_d: the bound tau_0 + I/(mu_d - mu_i) (bound) or the "
+        "single grain's own trapping time, stored for (e, f) = (0, 0), (0.5, 0.25) (grain)",
+    )
     n = p.add_argument_group("numerics")
     n.add_argument("--cfl", type=float, default=0.4, help="Courant number (0.4)")
     n.add_argument("--order", type=int, choices=(1, 2), default=2, help="spatial order (2)")
@@ -353,6 +360,7 @@ _THREE_LAYER_DEFAULTS = {
     "exchange_factor": 1.0,
     "erosion_thickness": 1.0,
     "erosion_bound": "on",
+    "deposition": "bound",
 }
 
 
@@ -389,12 +397,31 @@ def ejection_from_args(args: argparse.Namespace) -> tuple[GasClosures | None, Gr
         i_inf=args.i_inf,
     )
     if args.interface == "today":
+        if args.deposition != "bound":
+            msg = "--deposition grain needs --interface grain (today's E has no deposition time)"
+            raise UsageError(msg)
         return gas, None
     return gas, GrainExchange(
         erosion_thickness=args.erosion_thickness,
         factor=args.exchange_factor,
         momentum_bound=args.erosion_bound == "on",
+        trap_time=trap_time_from_args(args, e, f),
     )
+
+
+def trap_time_from_args(args: argparse.Namespace, e: float, f: float) -> Any:
+    """``--deposition grain``: the single grain's stored trapping table, else None."""
+    if args.deposition != "grain":
+        return None
+    from continuum.fronts.model import ILLUSTRATIVE
+    from continuum.fronts.trapping import load_trap_time
+
+    key = (float(e), float(f))
+    if key not in ILLUSTRATIVE:
+        msg = f"--deposition grain has stored tables for (e, f) = (0, 0) and (0.5, 0.25), not {key}"
+        raise UsageError(msg)
+    p = ILLUSTRATIVE[key]
+    return load_trap_time(*key, p["mu_d"], p["dmu"], p["i_d"])
 
 
 def write_csv(result: ScenarioResult, path: str | Path) -> Path:

@@ -497,7 +497,7 @@ _NOT_FOR_LAW = {
     "grain": ("mu_d", "dmu", "i_d", "mu_2", "i0"),
 }
 _GAS = ("ejection_speed", "mu_g", "hop_time", "capture", "i_inf", "interface")
-_GRAIN_EXCHANGE = ("exchange_factor", "erosion_thickness", "erosion_bound")
+_GRAIN_EXCHANGE = ("exchange_factor", "erosion_thickness", "erosion_bound", "deposition")
 _RIGID_ONLY = ("h_inf",)
 _ERODIBLE_ONLY = (
     "bed",
@@ -635,6 +635,13 @@ def _front_params() -> tuple[Param, ...]:
             "grain erosion capped by the momentum the interface (at most mu_inf) can give",
             ("on", "off"),
         ),
+        Param(
+            "deposition",
+            "str",
+            "bound",
+            "grain deposition time: the bound tau_0 + I/(mu_d - mu_i) or the single grain's",
+            ("bound", "grain"),
+        ),
     )
 
 
@@ -734,10 +741,22 @@ def _front_three_layer(params: Mapping[str, Any], alpha_deg: float):
             msg = f"parameter(s) {stray} need interface='grain'"
             raise ValueError(msg)
         return gas, None
+    trap = None
+    if params["deposition"] == "grain":
+        from continuum.fronts.model import ILLUSTRATIVE
+        from continuum.fronts.trapping import load_trap_time
+
+        key = (float(params["e"]), float(params["f"]))
+        if not grain or key not in ILLUSTRATIVE:
+            msg = f"deposition='grain' needs a tabulated grain (e, f) in {sorted(ILLUSTRATIVE)}"
+            raise ValueError(msg)
+        p = ILLUSTRATIVE[key]
+        trap = load_trap_time(*key, p["mu_d"], p["dmu"], p["i_d"])
     exchange = GrainExchange(
         erosion_thickness=float(params["erosion_thickness"]),
         factor=float(params["exchange_factor"]),
         momentum_bound=params["erosion_bound"] == "on",
+        trap_time=trap,
     )
     return gas, exchange
 

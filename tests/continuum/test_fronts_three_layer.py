@@ -119,8 +119,20 @@ def test_grain_exchange_rates() -> None:
 # ---- solver invariants ---------------------------------------------------------------------
 
 
+def _grain_deposition() -> GrainExchange:
+    from continuum.fronts.model import ILLUSTRATIVE
+    from continuum.fronts.trapping import load_trap_time
+
+    p = ILLUSTRATIVE[(0.0, 0.0)]
+    return GrainExchange(trap_time=load_trap_time(0.0, 0.0, p["mu_d"], p["dmu"], p["i_d"]))
+
+
 @pytest.mark.parametrize("seed", [1, 2, 3])
-@pytest.mark.parametrize("interface", [None, GrainExchange()], ids=["today", "grain"])
+@pytest.mark.parametrize(
+    "interface",
+    [None, GrainExchange(), _grain_deposition()],
+    ids=["today", "grain", "grain-deposition"],
+)
 def test_mass_and_positivity_of_three_layers(seed: int, interface: GrainExchange | None) -> None:
     rng = np.random.default_rng(seed)
     m = FrontModel(RH, ALPHA, erosion_speed=rng.uniform(0.0, 3.0))
@@ -174,7 +186,11 @@ def test_mass_with_inflow_and_outflow() -> None:
     assert run.diagnostics["ejected"][-1] > 0.0
 
 
-@pytest.mark.parametrize("interface", [None, GrainExchange()], ids=["today", "grain"])
+@pytest.mark.parametrize(
+    "interface",
+    [None, GrainExchange(), _grain_deposition()],
+    ids=["today", "grain", "grain-deposition"],
+)
 def test_pile_below_threshold_stays_bitwise_at_rest(interface: GrainExchange | None) -> None:
     m = FrontModel(RH, ALPHA)
     g = Grid(100.0, 200)

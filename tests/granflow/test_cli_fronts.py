@@ -111,3 +111,35 @@ def test_ejection_with_a_continuum_law_needs_the_gas_constants(capsys):
     argv = ["front", "--scenario", "erodible", "--law", "jop", "--mu-s", "0.3", "--quiet"]
     assert main([*argv, "--ejection", "on"]) == 2
     assert "--mu-g and --i-inf" in capsys.readouterr().err
+
+
+def test_heap_with_the_grain_deposition_time(capsys):
+    argv = ["front", "--scenario", "heap", "--ejection", "on", "--length", "40", "--cells"]
+    argv += ["80", "--t-end", "40", "--snapshots", "3", "--json", "--quiet"]
+    assert main([*argv, "--deposition", "grain"]) == 0
+    grain = json.loads(capsys.readouterr().out)
+    assert grain["deposition"] == "grain"
+    assert main(argv) == 0
+    bound = json.loads(capsys.readouterr().out)
+    assert bound["deposition"] == "bound"
+    assert grain["heap_height"] != bound["heap_height"]
+
+
+# a grain with no stored tables, its gas constants given
+OTHER_GRAIN = ["--ejection", "on", "--e", "0.3", "--f", "0.1", "--mu-g", "0.3", "--i-inf", "0.9"]
+
+
+@pytest.mark.parametrize(
+    ("extra", "word"),
+    [
+        (["--ejection", "on", "--interface", "today", "--deposition", "grain"], "--interface"),
+        (["--deposition", "grain"], "--ejection on"),
+        ([*OTHER_GRAIN, "--deposition", "grain"], "stored tables"),
+    ],
+)
+def test_grain_deposition_refused_where_it_has_no_meaning(extra, word, capsys):
+    argv = ["front", "--scenario", "heap", "--length", "40", "--t-end", "5", "--quiet"]
+    assert main([*argv, *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err
+    assert word in err
