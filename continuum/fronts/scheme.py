@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from types import ModuleType
 from typing import Literal
 
 import numpy as np
@@ -34,6 +35,7 @@ from numpy.typing import NDArray
 
 from continuum.fronts.model import FrontModel, shape_function
 from continuum.laws.rheology import FrictionLaw
+from core_grain.kernel_cache import load_kernel
 
 Array = NDArray[np.float64]
 LeftBC = Literal["wall", "inflow", "outflow"]
@@ -45,6 +47,26 @@ MESSAGES = {
     2: "stopped: time step collapsed (dt < dt_min)",
     3: "stopped: non-finite state",
 }
+
+#: Grids of fewer cells run on the numpy path. The compiled kernels (numba) cost about
+#: 0.5-1 s once per process (importing numba, its first dispatch, loading the cached
+#: machine code), more than a whole run on such a grid: ``granflow front --scenario
+#: rigid`` takes the same CPU both ways at 100-300 cells, half of it compiled at 600.
+KERNEL_MIN_CELLS = 200
+
+_KERNELS: dict[str, ModuleType | None] = {}
+
+
+def front_kernel(name: str, cells: int) -> ModuleType | None:
+    """The compiled kernel module ``continuum.fronts.<name>`` (numba) for a grid of
+    ``cells`` cells, imported at its first use; None (the numpy path) below
+    :data:`KERNEL_MIN_CELLS`, with GRANFLOW_PURE_PYTHON=1 or without numba. The kernels
+    give the numpy path's results bit for bit (tests/continuum/test_front_kernels.py)."""
+    if cells < KERNEL_MIN_CELLS:
+        return None
+    if name not in _KERNELS:
+        _KERNELS[name] = load_kernel(f"continuum.fronts.{name}")
+    return _KERNELS[name]
 
 
 @dataclass(frozen=True)
@@ -204,6 +226,7 @@ class Solver:
         self.g = model.g_normal
         self.tan = model.tan_alpha
         self.retries = 0
+        self._hyperbolic = front_kernel("hyperbolic_kernel", grid.cells)
 
     # ---- hyperbolic operator -------------------------------------------------
     def _ghost(self, h: Array, u: Array, b: Array) -> tuple[Array, Array, Array]:
@@ -236,8 +259,22 @@ class Solver:
         Ghost cells, MUSCL face values (:func:`_muscl_faces`), the well-balanced HLL
         fluxes of the hydrostatic reconstruction (:func:`_hydrostatic_fluxes`) and its
         centred bed source (:func:`_centred_source`), then the finite-volume balance
-        with the slope gravity g' tan(alpha) h.
+        with the slope gravity g' tan(alpha) h; compiled in
+        :func:`continuum.fronts.hyperbolic_kernel.rhs_kernel` (the same arithmetic).
         """
+        g, dx = self.g, self.grid.dx
+        kernel = self._hyperbolic
+        if kernel is not None:
+            dh, dq, fh = np.empty(h.size), np.empty(h.size), np.empty(h.size + 1)
+            bc, opt = self.bc, self.opt
+            left, right = kernel.LEFT_CODES[bc.left], kernel.RIGHT_CODES[bc.right]
+            setup = (g, self.tan, dx, opt.order, opt.h_dry, left, bc.h_in, bc.u_in, right)
+            kernel.rhs_kernel(h, q, b, *setup, dh, dq, fh)
+            return dh, dq, fh
+        return self._rhs_numpy(h, q, b)
+
+    def _rhs_numpy(self, h: Array, q: Array, b: Array) -> tuple[Array, Array, Array]:
+        """:meth:`rhs` in numpy (the reference of the compiled kernel)."""
         g, dx = self.g, self.grid.dx
         dry = h <= self.opt.h_dry
         u = np.where(dry, 0.0, q / np.where(dry, 1.0, h))
