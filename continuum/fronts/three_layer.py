@@ -44,6 +44,7 @@ from continuum.fronts.scheme import (
     _initial_state,
     _MassBudget,
     _Snapshots,
+    front_kernel,
 )
 
 Array = NDArray[np.float64]
@@ -85,6 +86,7 @@ class ThreeLayerSolver(Solver):
         super().__init__(model, grid, boundaries, options)
         self.gas = gas
         self.interface = interface
+        self._gas_kernel = front_kernel("gas_kernel", grid.cells)
 
     # ---- dense sources with the grain interface ------------------------------------
     def _sources(self, s: State, dt: float) -> None:
@@ -130,6 +132,24 @@ class ThreeLayerSolver(Solver):
         s.h[wet] = h_new
 
     # ---- gas ------------------------------------------------------------------------
+    def _gas_setup(self) -> tuple[float | int, ...]:
+        """The constants of :func:`continuum.fronts.gas_kernel.gas_steps`."""
+        gas, opt = self.gas, self.opt
+        return (
+            self.tan,
+            self.g,
+            self.grid.dx,
+            opt.h_dry,
+            self.model.rheology.mu_inf,
+            gas.ejection_speed,
+            gas.mu_g,
+            gas.hop_time,
+            gas.i_inf,
+            gas.capture,
+            int(self.bc.left == "outflow"),
+            int(self.bc.right == "outflow"),
+        )
+
     def surface_slope(self, s: State) -> Array:
         """tan(alpha) - ds/dx, s = b + h, by the downstream difference (zero gradient at
         the right end): the surface the grains of a cell run onto."""
@@ -209,10 +229,19 @@ class ThreeLayerSolver(Solver):
     def step3(
         self, s: State, gs: GasState, dt: float
     ) -> tuple[State, GasState, float, tuple[float, float], GasFluxes]:
-        """One step of all three layers: the dense step (dt may be halved), then 4-7."""
+        """One step of all three layers: the dense step (dt may be halved), then 4-7
+        (compiled in :func:`continuum.fronts.gas_kernel.gas_steps`, the same arithmetic)."""
         out, dt_used, fluxes = self.step(s, dt)
         g = GasState(gs.g.copy(), gs.qg.copy())
         gf = GasFluxes()
+        if self._gas_kernel is not None:  # in place on out (fresh arrays of the step) and g
+            ejected, landed, gf.out = self._gas_kernel.gas_steps(
+                out.h, out.q, out.b, g.g, g.qg, dt_used, self._gas_setup()
+            )
+            dx = self.grid.dx
+            gf.ejected = float(np.sum(ejected) * dx)
+            gf.landed = float(np.sum(landed) * dx)
+            return out, g, dt_used, fluxes, gf
         gf.ejected = self._eject(out, g, dt_used)
         gf.out = self._transport(g, dt_used)
         self._gas_friction(out, g, dt_used)

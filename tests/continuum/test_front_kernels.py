@@ -1,6 +1,6 @@
 """The compiled steps of the front solvers (numba) against their numpy references, bit for
-bit: the hyperbolic operator (hyperbolic_kernel) on random states, and whole runs of both
-solvers with and without the kernel."""
+bit: the hyperbolic operator (hyperbolic_kernel) and the gas steps 4-7 (gas_kernel), on
+random states, and whole runs of both solvers with and without the kernels."""
 
 from __future__ import annotations
 
@@ -15,8 +15,9 @@ from continuum.fronts.interface import GrainExchange
 from continuum.fronts.model import FrontModel, illustrative_rheology
 from continuum.fronts.scenarios import erodible_front
 from continuum.fronts.scheme import Boundaries, Grid, SchemeOptions, Solver, State
+from continuum.fronts.three_layer import GasState, ThreeLayerSolver
 
-KERNELS = ("hyperbolic_kernel",)
+KERNELS = ("hyperbolic_kernel", "gas_kernel")
 pytestmark = pytest.mark.skipif(
     any(scheme.front_kernel(k, 10**4) is None for k in KERNELS),
     reason="no compiled kernels (GRANFLOW_PURE_PYTHON=1)",
@@ -24,6 +25,7 @@ pytestmark = pytest.mark.skipif(
 
 ALPHA = math.degrees(math.atan(0.3))
 RH = illustrative_rheology(0.0, 0.0)
+GAS = gas_closures(0.0, 0.0, ALPHA)
 BOUNDARIES = [
     Boundaries("wall", "outflow"),
     Boundaries("inflow", "wall", h_in=2.0, u_in=1.5),
@@ -45,8 +47,12 @@ def _state(rng: np.random.Generator, n: int) -> State:
 
 def test_kernels_are_in_use_from_the_threshold_on() -> None:
     n = scheme.KERNEL_MIN_CELLS
-    assert Solver(FrontModel(RH, ALPHA), Grid(10.0, n))._hyperbolic is not None
-    assert Solver(FrontModel(RH, ALPHA), Grid(10.0, n - 1))._hyperbolic is None
+    s = ThreeLayerSolver(FrontModel(RH, ALPHA), Grid(10.0, n), GAS)
+    assert s._hyperbolic is not None
+    assert s._gas_kernel is not None
+    small = ThreeLayerSolver(FrontModel(RH, ALPHA), Grid(10.0, n - 1), GAS)
+    assert small._hyperbolic is None
+    assert small._gas_kernel is None
 
 
 @pytest.mark.parametrize("order", [1, 2])
@@ -61,6 +67,34 @@ def test_hyperbolic_operator_is_numpys_bit_for_bit(order: int, bc: Boundaries) -
         ref = solver._rhs_numpy(s.h, s.q, s.b)
         for a, r in zip(got, ref, strict=True):
             assert np.array_equal(a, r)
+
+
+@pytest.mark.parametrize("bc", BOUNDARIES)
+def test_gas_steps_are_numpys_bit_for_bit(bc: Boundaries) -> None:
+    rng = np.random.default_rng(5)
+    n = 200
+    solver = ThreeLayerSolver(FrontModel(RH, ALPHA), Grid(20.0, n), GAS, bc)
+    dx = solver.grid.dx
+    for dt in (1e-3, 0.02, 0.1):
+        for k in range(6):
+            s = _state(rng, n)
+            s.b = s.b * rng.choice([0.0, 1.0, 20.0])  # surface slopes far above mu_inf too
+            g = np.maximum(rng.normal(0.0, 0.5, n), 0.0) * (k > 0)  # first: no gas at all
+            gs = GasState(g, g * rng.normal(0.0, 3.0, n))
+            ref, rg = s.copy(), GasState(gs.g.copy(), gs.qg.copy())
+            ejected = solver._eject(ref, rg, dt)
+            out = solver._transport(rg, dt)
+            solver._gas_friction(ref, rg, dt)
+            landed = solver._land(ref, rg, dt)
+            got, gg = s.copy(), GasState(gs.g.copy(), gs.qg.copy())
+            ej, la, out_k = solver._gas_kernel.gas_steps(
+                got.h, got.q, got.b, gg.g, gg.qg, dt, solver._gas_setup()
+            )
+            assert float(np.sum(ej) * dx) == ejected
+            assert float(np.sum(la) * dx) == landed
+            assert out_k == out
+            for a, r in ((got.h, ref.h), (got.q, ref.q), (gg.g, rg.g), (gg.qg, rg.qg)):
+                assert np.array_equal(a, r)
 
 
 def _without_kernels(monkeypatch: pytest.MonkeyPatch) -> None:
