@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from continuum.fronts.model import FrontModel, shape_function
-from continuum.laws.rheology import FrictionLaw
+from continuum.laws.rheology import ExponentialLaw, FrictionLaw, JopLaw
 from core_grain.kernel_cache import load_kernel
 
 Array = NDArray[np.float64]
@@ -67,6 +67,21 @@ def front_kernel(name: str, cells: int) -> ModuleType | None:
     if name not in _KERNELS:
         _KERNELS[name] = load_kernel(f"continuum.fronts.{name}")
     return _KERNELS[name]
+
+
+def compiled_law(
+    law: FrictionLaw, kernel: ModuleType | None
+) -> tuple[int, float, float, float, float, float] | None:
+    """(code, p0, p1, p2, mu_min, mu_max) of ``law`` for the compiled source steps
+    ``kernel`` (:mod:`continuum.fronts.dense_sources_kernel`: eq. (6) or Jop's law), or
+    None: another law, or no kernel (the numpy path then)."""
+    if kernel is None:
+        return None
+    if type(law) is ExponentialLaw:
+        return (kernel.EXPONENTIAL, law.mu_d, law.dmu, law.i_d, law.mu_min, law.mu_max)
+    if type(law) is JopLaw:
+        return (kernel.JOP, law.mu_s, law.mu_2, law.i0, law.mu_min, law.mu_max)
+    return None
 
 
 @dataclass(frozen=True)
@@ -227,6 +242,8 @@ class Solver:
         self.tan = model.tan_alpha
         self.retries = 0
         self._hyperbolic = front_kernel("hyperbolic_kernel", grid.cells)
+        self._sources_kernel = front_kernel("dense_sources_kernel", grid.cells)
+        self.law_code = compiled_law(model.rheology.law, self._sources_kernel)
 
     # ---- hyperbolic operator -------------------------------------------------
     def _ghost(self, h: Array, u: Array, b: Array) -> tuple[Array, Array, Array]:
@@ -310,6 +327,36 @@ class Solver:
         qn[wet] = np.sign(uw) * w * hw
         return qn
 
+    def _friction_setup(self) -> tuple[float | int, ...]:
+        """The constants of :func:`continuum.fronts.dense_sources_kernel.friction_arrest`."""
+        m = self.model
+        return (
+            self.g,
+            self.opt.h_dry,
+            self.opt.newton_iterations,
+            m.rheology.mu_inf,
+            m.speed_factor,
+            int(m.pressure == "hydrostatic"),
+        )
+
+    def _friction_arrest(self, s: State, dt: float) -> Array | None:
+        """Steps 2-3 in place: :meth:`_friction`, then :func:`_arrest`; compiled
+        (:func:`continuum.fronts.dense_sources_kernel.friction_arrest`, the same
+        arithmetic) for the laws of :func:`compiled_law`, which gives s new arrays.
+        Returns mu_d(h) per cell where the compiled path evaluated it (the h of the wet
+        cells is unchanged), else None."""
+        if self.law_code is not None:
+            mud = self.model.rheology.mu_d(s.h)
+            setup = self._friction_setup()
+            kernel = self._sources_kernel
+            h, q, b, status = kernel.friction_arrest(s.h, s.q, s.b, mud, dt, setup, self.law_code)
+            if status == 0:
+                s.h, s.q, s.b = h, q, b
+                return mud
+        s.q = self._friction(s.h, s.q, dt)
+        _arrest(s)
+        return None
+
     def _bed_slope(self, b: Array) -> Array:
         """tan(alpha) - db/dx by the downstream difference (upwind for the exchange)."""
         bn = np.empty_like(b)
@@ -319,8 +366,7 @@ class Solver:
 
     def _sources(self, s: State, dt: float) -> None:
         """Steps 2-5 of the module docstring, in place: friction, arrest, exchange, failure."""
-        s.q = self._friction(s.h, s.q, dt)
-        _arrest(s)
+        self._friction_arrest(s, dt)
         if self.model.erosion_speed > 0.0:
             self._exchange(s, dt)
             self._failure(s)

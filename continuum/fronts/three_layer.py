@@ -38,7 +38,6 @@ from continuum.fronts.scheme import (
     SchemeOptions,
     Solver,
     State,
-    _arrest,
     _check_solve_inputs,
     _front_run,
     _initial_state,
@@ -93,10 +92,36 @@ class ThreeLayerSolver(Solver):
         if self.interface is None:
             super()._sources(s, dt)
             return
-        s.q = self._friction(s.h, s.q, dt)
-        _arrest(s)
-        self._grain_exchange(s, dt)
+        mud = self._friction_arrest(s, dt)
+        # compiled (dense_sources_kernel) for a known law and the bound deposition; the
+        # single grain's trapping table (deposition "grain") keeps the numpy rates
+        if mud is not None and self.interface.trap_time is None:
+            mu_s = self.model.rheology.mu_s_of(s.b)
+            setup = self._exchange_setup()
+            kernel = self._sources_kernel
+            kernel.grain_exchange(s.h, s.q, s.b, mud, mu_s, dt, setup, self.law_code)
+        else:
+            self._grain_exchange(s, dt)
         self._failure(s)
+
+    def _exchange_setup(self) -> tuple[float | int, ...]:
+        """The constants of :func:`continuum.fronts.dense_sources_kernel.grain_exchange`."""
+        m, itf = self.model, self.interface
+        assert itf is not None
+        return (
+            self.g,
+            self.opt.h_dry,
+            self.tan,
+            self.grid.dx,
+            m.rheology.mu_inf,
+            m.speed_factor,
+            int(m.pressure == "hydrostatic"),
+            m.phi * self.g,
+            m.n_eff,
+            itf.factor,
+            itf.erosion_thickness,
+            int(itf.momentum_bound),
+        )
 
     def _grain_exchange(self, s: State, dt: float) -> None:
         """Erosion E and deposition D of :class:`GrainExchange`, rates frozen over dt,
