@@ -4,7 +4,9 @@
   t = 500 sqrt(d/g) (target: under 30 s on one core): wall and process (CPU) time,
   steps, cost per cell-step and its ratio to a baseline measured in the same run, the
   bare hyperbolic operator (HLL + hydrostatic reconstruction, no sources) on the same
-  grid, i.e. the number of hyperbolic evaluations a full step costs; mass error.
+  grid in numpy (``Solver._rhs_numpy``, the baseline of every earlier measurement), i.e.
+  the number of numpy hyperbolic evaluations a full step costs; the compiled operator
+  (``hyperbolic_kernel``, what the solver runs from 200 cells on) is timed too; mass error.
 * The same run with the three-layer model (``--ejection on``, grain interface; issue 13,
   target: under 20 s CPU), with its ratio to the bare operator and to the two-layer run.
 * Cost growth with the number of cells: the same scenario on 500, 1,000 and 2,000
@@ -34,19 +36,24 @@ TITLE = "Avalanche fronts"
 LENGTH = 1000.0
 
 
-def baseline_rhs(model: FrontModel, cells: int, n_calls: int, repeat: int) -> float:
-    """Best CPU seconds per cell of one evaluation of the hyperbolic operator."""
+def baseline_rhs(
+    model: FrontModel, cells: int, n_calls: int, repeat: int, compiled: bool = False
+) -> float:
+    """Best CPU seconds per cell of one evaluation of the hyperbolic operator: numpy
+    (``Solver._rhs_numpy``, the baseline), or ``compiled`` (``Solver.rhs``, compiled from
+    200 cells on)."""
     solver = Solver(model, Grid(LENGTH, cells))
+    rhs = solver.rhs if compiled else solver._rhs_numpy
     rng = np.random.default_rng(0)
     h = rng.uniform(0.0, 5.0, cells)
     q = h * rng.uniform(0.0, 2.0, cells)
     b = np.full(cells, 5.0)
-    solver.rhs(h, q, b)  # first call: caches
+    rhs(h, q, b)  # first call: caches
     t_best = math.inf
     for _ in range(repeat):
         c0 = time.process_time()
         for _ in range(n_calls):
-            solver.rhs(h, q, b)
+            rhs(h, q, b)
         t_best = min(t_best, time.process_time() - c0)
     return t_best / (n_calls * cells)
 
@@ -106,6 +113,9 @@ def measure(quick: bool = False) -> dict:
     out["baseline_rhs_cpu_s_per_cell"] = baseline_rhs(
         model, cells, 40 if quick else 400, 3 if quick else 5
     )
+    out["compiled_rhs_cpu_s_per_cell"] = baseline_rhs(
+        model, cells, 40 if quick else 400, 3 if quick else 5, compiled=True
+    )
     out["main"] = _front(rh, alpha, cells, t_end, 51)
     out["three_layer"] = _front(rh, alpha, cells, t_end, 51, three_layer=True)
     growth = []
@@ -148,8 +158,13 @@ def render(r: dict) -> str:
             "cost per cell-step (CPU)",
             f"{per * 1e6:.3f} µs",
             "",
-            f"bare hyperbolic operator {base * 1e6:.3f} µs per cell: a step costs "
-            f"{per / base:.1f} evaluations",
+            f"bare hyperbolic operator (numpy) {base * 1e6:.3f} µs per cell: a step costs "
+            f"{per / base:.1f} evaluations"
+            + (
+                f" (the compiled operator: {r['compiled_rhs_cpu_s_per_cell'] * 1e6:.3f} µs)"
+                if "compiled_rhs_cpu_s_per_cell" in r  # results stored before have none
+                else ""
+            ),
         ],
         ["mass error (max over steps, relative)", f"{m['mass_error']:.1e}", "", ""],
     ]
