@@ -3,8 +3,8 @@
 Floors, bottom to top (a module may import its own floor and the floors below it):
 
 1. ``core_grain``: the single grain (numpy, scipy, numba);
-2. ``continuum``: the continuum physics, laws, flows and fronts (numpy, scipy, fipy and
-   ``core_grain``);
+2. ``continuum``: the continuum physics, laws, flows and fronts (numpy, scipy, fipy, numba
+   for the fronts' compiled steps, and ``core_grain``);
 3. ``granflow``: the application and interface (command line, case runner, sweeps, data
    readers, progress reporting, plots) and the public API's face.
 
