@@ -412,9 +412,10 @@ def _files(f: Files) -> list[tuple[tuple[str, ...], int, tuple[str, ...]]]:
     for name in FIT_DEGENERATE:
         add(("fit", "--data", f.tmp / name, "--json"), "distinct", status=1)
     # a rigid domain too short: no front at all, or a front far slower than the wave
-    add(("front", "--scenario", "rigid", "--length", "1", "--cells", "4", "--json"),
+    # (--quiet: on a loaded machine the run may outlast the progress bar's delay)
+    add(("front", "--scenario", "rigid", "--length", "1", "--cells", "4", "--json", "--quiet"),
         "too short", status=1)  # fmt: skip
-    add(("front", "--scenario", "rigid", "--length", "5", "--cells", "10", "--json"),
+    add(("front", "--scenario", "rigid", "--length", "5", "--cells", "10", "--json", "--quiet"),
         "too short", status=1)  # fmt: skip
     good_fit = REPO / "cases" / "data" / "lammps_chute_mu_I.csv"
     add(("fit", "--data", good_fit, "--plot", f.tmp / "fit.txt"), "fit.txt")
