@@ -31,7 +31,6 @@ from scipy.integrate import OdeSolution, solve_ivp
 from core_grain.contact_phase import ROLL, PhaseEnd, rhs_roll, rhs_slide
 from core_grain.params import GrainParams
 from core_grain.rolling_exact import exact_phase
-from core_grain.sliding_exact import slide_phase
 
 _EDGE = 1e-13  # rad; nudge off a hollow at the start of a phase (energy change ~1e-13)
 
@@ -79,7 +78,9 @@ def integrate_phase(
     if exact:
         if mode == ROLL or p.f == 0.0:
             end = exact_phase(p, mode, t0, theta, w, omega, t_end, rtol)
-        else:
+        else:  # Coulomb sliding (f > 0): its module and kernel load at the first such phase
+            from core_grain.sliding_exact import slide_phase
+
             end = slide_phase(p, sigma, t0, theta, w, omega, t_end)
         if end is not None:
             return end

@@ -31,6 +31,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 from scipy.integrate import quad, solve_ivp
@@ -42,12 +44,30 @@ from core_grain.kernel_cache import load_kernel
 from core_grain.params import GrainParams
 
 _N_SCAN = 24  # sub-intervals scanned for a sign change of the slip function
-
-# The compiled slip-onset search (numba), unless unavailable or GRANFLOW_PURE_PYTHON=1.
-_KERNEL = load_kernel("core_grain.rolling_kernel")
 # |E - R| below which the phase starts (numerically) on the separatrix through the top,
 # where the elliptic clock has no digits left; such phases go to the ODE solver
 _SEPARATRIX = 1e-10
+
+# The compiled slip-onset search (numba), unless unavailable or GRANFLOW_PURE_PYTHON=1:
+# the module attribute ``_KERNEL``, loaded at its first use (rolling with f > 0 only; at
+# f = 0 the module and its numba dispatchers are never imported). Tests set ``_KERNEL``
+# to None for the Python path.
+_KERNEL_MODULE = "core_grain.rolling_kernel"
+
+
+def _kernel() -> ModuleType | None:
+    """The compiled slip-onset search (:mod:`core_grain.rolling_kernel`), or None."""
+    if "_KERNEL" not in globals():
+        globals()["_KERNEL"] = load_kernel(_KERNEL_MODULE)
+    return globals()["_KERNEL"]
+
+
+def __getattr__(name: str) -> Any:
+    """``_KERNEL`` on first access (PEP 562), loading the kernel then."""
+    if name == "_KERNEL":
+        return _kernel()
+    msg = f"module {__name__!r} has no attribute {name!r}"
+    raise AttributeError(msg)
 
 
 class LazyDense:
@@ -331,11 +351,12 @@ def _slip_onset(
     ``slip`` comes from :func:`_slip_margin`; scipy's brentq where the kernel hands back.
     """
     args = getattr(slip, "args", None)
-    if _KERNEL is not None and args is not None:
-        code, value, a_, b_ = _KERNEL.slip_onset(psi, s, psi_end, _N_SCAN, *args)
-        if code == _KERNEL.NO_SLIP:
+    kernel = _kernel() if args is not None else None
+    if kernel is not None:
+        code, value, a_, b_ = kernel.slip_onset(psi, s, psi_end, _N_SCAN, *args)
+        if code == kernel.NO_SLIP:
             return psi_end, reason
-        if code == _KERNEL._FALLBACK:
+        if code == kernel._FALLBACK:
             return brentq(slip, a_, b_, xtol=1e-15), "slip"
         return value, "slip"
     grid = np.linspace(psi, psi_end, _N_SCAN + 1)
