@@ -8,6 +8,7 @@ is built alone or with every other command (issue 16: start-up).
 from __future__ import annotations
 
 import argparse
+import ast
 import subprocess
 import sys
 
@@ -102,3 +103,39 @@ def test_version_is_looked_up_only_when_asked():
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert run.stdout.strip().splitlines()[-1] == "False"
+
+
+# Loaded only where a Coulomb slide or a rolling slip-onset search runs (f > 0): the
+# sliding closed form (its Chebyshev tables), its numba kernel and the slip-onset kernel.
+F_POSITIVE_ONLY = (
+    "core_grain.sliding_exact",
+    "core_grain.sliding_kernel",
+    "core_grain.rolling_kernel",
+)
+# Used by no grain command that writes no plot
+NOT_FOR_A_GRAIN_POINT = ("matplotlib", "xarray", "fipy", "dask", "pandas", "scipy.stats")
+
+
+@pytest.mark.parametrize(
+    ("argv", "f_positive"),
+    [
+        (["grain", "branches", "--mu", "0.3:0.3:1", "--quiet"], False),
+        (["grain", "transitions", "--e", "0", "--f", "0", "--quiet"], False),
+        (["grain", "branches", "--mu", "0.3:0.3:1", "--f", "0.2", "--quiet"], True),
+    ],
+)
+def test_one_point_grain_commands_import_only_what_they_use(argv: list[str], f_positive: bool):
+    """A one-point grain command at f = 0 (issue 16's start-up target) imports none of the
+    f > 0 machinery, and no grain command without a plot imports a plotting, data-frame or
+    FiPy library; at f > 0 the machinery is there (the check is not vacuous)."""
+    code = (
+        "import sys\n"
+        "from granflow.cli import main\n"
+        f"assert main({argv!r}) == 0\n"
+        f"heavy = {NOT_FOR_A_GRAIN_POINT!r} + {F_POSITIVE_ONLY!r}\n"
+        "print(sorted(m for m in heavy if m in sys.modules))\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    loaded = ast.literal_eval(run.stdout.strip().splitlines()[-1])
+    assert loaded == (sorted(F_POSITIVE_ONLY) if f_positive else [])
