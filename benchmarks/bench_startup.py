@@ -7,11 +7,17 @@ timed in the same run: a command that does nothing but start up should cost abou
 that much, since the commands import only their own modules (granflow/cli/__init__.py,
 COMMANDS) and ``--help`` and ``--version`` none.
 
+Python writes the bytecode of the project's modules (``__pycache__``) in the warm-up
+run, as it does for a user, even where the calling shell sets PYTHONDONTWRITEBYTECODE:
+with it every timed run would compile all ~30 modules of a grain command from source
+again (~40-60 ms on this machine).
+
 Run: python benchmarks/bench_startup.py [--quick]
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -55,12 +61,16 @@ COMMANDS: list[tuple[str, list[str], str]] = [
 ]
 
 
+# the environment of a user's shell: bytecode written once, then read (module docstring)
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def _wall(cmd: list[str], repeat: int) -> tuple[float, int]:
     """Best wall time (s) of ``repeat`` runs after one warm-up run, and the exit status."""
     times, code = [], 0
     for k in range(repeat + 1):
         t0 = time.perf_counter()
-        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+        proc = subprocess.run(cmd, cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=600)
         if k:
             times.append(time.perf_counter() - t0)
         code = proc.returncode
@@ -105,7 +115,9 @@ def render(r: dict) -> str:
         for x in r["rows"]
     ]
     head = (
-        f"Fresh processes, best of {r['repeat']} after one warm-up run each. The baseline, "
+        "Fresh processes (bytecode written in the warm-up, as for a user: "
+        f"PYTHONDONTWRITEBYTECODE dropped), best of {r['repeat']} after one warm-up run "
+        "each. The baseline, "
         f'`python -c "import numpy"`, took {base:.3f} s (best of the runs before and after '
         f"the commands; they differed by {r['baseline_spread_s']:.3f} s).\n\n"
     )
