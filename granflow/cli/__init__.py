@@ -15,6 +15,8 @@ written and an input file that cannot be read.
 from __future__ import annotations
 
 import argparse
+import atexit
+import gc
 import importlib
 import os
 import sys
@@ -199,11 +201,33 @@ def _command(argv: Sequence[str]) -> str:
     return next((a for a in argv if not a.startswith("-")), "")
 
 
+_AT_EXIT = {"registered": False}
+
+
+def skip_the_final_collection() -> None:
+    """Have the interpreter's exit skip the cycle collector: :func:`gc.freeze` at exit.
+
+    A grain command leaves ~120,000 objects tracked by the collector (numba's typing and
+    lowering registries, scipy's namespaces), and the collections of the interpreter's
+    shutdown traverse them all: 160-250 ms of a one-point command of ~1.2 s (issue 16,
+    docs/performance_history.md). Frozen, they are not traversed; the operating system
+    frees the memory. Skipped are only the finalizers of objects left in reference
+    cycles at exit, which Python does not promise to run anyway; atexit handlers
+    (registered later ones run first), ``weakref.finalize`` callbacks and the flush of
+    stdout and stderr still happen. Registered once per process.
+    """
+    if not _AT_EXIT["registered"]:
+        _AT_EXIT["registered"] = True
+        atexit.register(gc.freeze)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``granflow`` console script.
 
-    ``--debug`` may stand anywhere in ``argv``; it is taken out before parsing.
+    ``--debug`` may stand anywhere in ``argv``; it is taken out before parsing. The
+    process's exit then skips the cycle collector (:func:`skip_the_final_collection`).
     """
+    skip_the_final_collection()
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = DEBUG_FLAG in argv or os.environ.get(DEBUG_ENV, "") not in ("", "0")
     argv = [a for a in argv if a != DEBUG_FLAG]

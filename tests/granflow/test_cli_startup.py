@@ -139,3 +139,25 @@ def test_one_point_grain_commands_import_only_what_they_use(argv: list[str], f_p
     assert run.returncode == 0, run.stderr
     loaded = ast.literal_eval(run.stdout.strip().splitlines()[-1])
     assert loaded == (sorted(F_POSITIVE_ONLY) if f_positive else [])
+
+
+def test_the_exit_skips_the_cycle_collector():
+    """main() has the process's exit freeze the objects of the collector (gc.freeze):
+    the shutdown then skips traversing numba's and scipy's ~120,000 objects (issue 16).
+    A handler registered before main() runs after granflow's (atexit is LIFO), and the
+    command's stdout is complete."""
+    code = (
+        "import atexit, gc\n"
+        "atexit.register(lambda: print('frozen at exit:', gc.get_freeze_count() > 0))\n"
+        "from granflow.cli import main\n"
+        "try:\n"
+        "    main(['--version'])\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "print('frozen before exit:', gc.get_freeze_count() > 0)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    lines = run.stdout.splitlines()
+    assert lines[0].startswith("granflow ")
+    assert lines[1:] == ["frozen before exit: False", "frozen at exit: True"]
