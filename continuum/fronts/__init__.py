@@ -11,7 +11,8 @@ means: :class:`WindowSlopes`); :func:`steady_front` is the closed-form steady fr
 law. The three-layer model (docs/fronts_three_layer.md) takes the gas closures
 :class:`GasClosures` (derived defaults: :func:`gas_closures`) and the grain interface
 :class:`GrainExchange` as ``ejection=`` and ``interface=`` of :func:`erodible_front` and
-:func:`heap_fill` (a heap filled from a point feed).
+:func:`heap_fill` (a heap filled from a point feed); its deposition may use the single
+grain's trapping time, :class:`TrapTime` (:func:`load_trap_time`).
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ _WHERE = {
     "GasClosures": ".gas",
     "gas_closures": ".gas",
     "GrainExchange": ".interface",
+    "TrapTime": ".trapping",
+    "load_trap_time": ".trapping",
     "WindowSlopes": ".measure",
 }
 
