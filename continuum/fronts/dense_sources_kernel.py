@@ -38,25 +38,17 @@ import math
 import numpy as np
 from numba import njit
 
+import continuum.fronts.kernel_math as _dep
+from continuum.fronts.kernel_math import fmax, fmin, sign
+from core_grain.kernel_cache import flush_if_dependencies_changed, module_kernels
+
 EXPONENTIAL, JOP = 0, 1
-
-
-@njit(cache=True, error_model="numpy")
-def _fmin(a, b):
-    """np.minimum of two floats (NaN propagates)."""
-    return a if (a <= b or a != a) else b
-
-
-@njit(cache=True, error_model="numpy")
-def _fmax(a, b):
-    """np.maximum of two floats (NaN propagates)."""
-    return a if (a >= b or a != a) else b
 
 
 @njit(cache=True, error_model="numpy")
 def _clip(x, lo, hi):
     """np.clip of a float."""
-    return _fmin(_fmax(x, lo), hi)
+    return fmin(fmax(x, lo), hi)
 
 
 @njit(cache=True, error_model="numpy")
@@ -66,7 +58,7 @@ def law_mu(kind, p0, p1, p2, i):
     if kind == EXPONENTIAL:
         x = math.exp(-p2 / i) if i > 0.0 else 0.0
         return p0 + p1 * x
-    ii = _fmax(i, 0.0)
+    ii = fmax(i, 0.0)
     return p0 + (p1 - p0) * ii / (p2 + ii)
 
 
@@ -75,10 +67,10 @@ def law_dmu_di(kind, p0, p1, p2, i):
     """d mu_I / dI of :func:`law_mu` (ExponentialLaw.dmu_di, JopLaw.dmu_di)."""
     if kind == EXPONENTIAL:
         safe = i if i > 0.0 else 1.0
-        x = _fmin(p2 / safe, 700.0)
+        x = fmin(p2 / safe, 700.0)
         out = p1 / p2 * (x * x) * math.exp(-x)
         return out if (i > 0.0 and x < 700.0) else 0.0
-    ii = _fmax(i, 0.0)
+    ii = fmax(i, 0.0)
     s = p2 + ii
     return (p1 - p0) * p2 / (s * s)
 
@@ -89,14 +81,14 @@ def law_inverse(kind, p0, p1, p2, mu):
     if kind == EXPONENTIAL:
         x = _clip((mu - p0) / p1, 0.0, 1.0)
         return p2 / math.log(1.0 / x) if x > 0.0 else 0.0
-    x = _fmax(mu - p0, 0.0)
+    x = fmax(mu - p0, 0.0)
     return p2 * x / (p1 - p0 - x)
 
 
 @njit(cache=True, error_model="numpy")
 def shape(h, hydrostatic):
     """G(h) of continuum.fronts.model.shape_function."""
-    hh = _fmax(h, 0.0)
+    hh = fmax(h, 0.0)
     if hydrostatic:
         return 0.4 * hh**1.5
     if hh < 1e-4:
@@ -104,18 +96,6 @@ def shape(h, hydrostatic):
     p1 = hh + 1.0
     p15 = p1 * math.sqrt(p1)
     return (2.0 / 3.0) * (p15 - 0.4 / hh * (p1 * p15 - 1.0))
-
-
-@njit(cache=True, error_model="numpy")
-def _sign(x):
-    """np.sign of a float (+0.0 for -0.0)."""
-    if x > 0.0:
-        return 1.0
-    if x < 0.0:
-        return -1.0
-    if x == 0.0:
-        return 0.0
-    return x
 
 
 @njit(cache=True, error_model="numpy")
@@ -130,18 +110,18 @@ def _newton(um, mud, gs, a, mu_inf, iterations, law):
     mu_top = 0.999999 * (mu_inf - mu_min)
     mu_cap = mu_max * (1 - 1e-12)
     for k in range(nm):
-        lo[k] = _fmax(um[k] - a * mu_inf, 0.0)
-        hi[k] = _fmax(um[k] - a * mud[k], 0.0)
+        lo[k] = fmax(um[k] - a * mu_inf, 0.0)
+        hi[k] = fmax(um[k] - a * mud[k], 0.0)
         # the better of explicit friction at |u*| and the inverse law at |u*| / a
-        fr = _fmin(mud[k] + law_mu(kind, p0, p1, p2, um[k] / gs[k]) - mu_min, mu_inf)
+        fr = fmin(mud[k] + law_mu(kind, p0, p1, p2, um[k] / gs[k]) - mu_min, mu_inf)
         x1 = _clip(um[k] - a * fr, lo[k], hi[k])
         mu_t = _clip(um[k] / a - mud[k], 0.0, mu_top) + mu_min
-        m_in = _fmin(mu_t, mu_cap)
+        m_in = fmin(mu_t, mu_cap)
         if not (math.isfinite(m_in) and m_in < mu_max):
             return x, 1
         x2 = _clip(gs[k] * law_inverse(kind, p0, p1, p2, m_in), lo[k], hi[k])
-        r1 = x1 + a * _fmin(mud[k] + law_mu(kind, p0, p1, p2, x1 / gs[k]) - mu_min, mu_inf)
-        r2 = x2 + a * _fmin(mud[k] + law_mu(kind, p0, p1, p2, x2 / gs[k]) - mu_min, mu_inf)
+        r1 = x1 + a * fmin(mud[k] + law_mu(kind, p0, p1, p2, x1 / gs[k]) - mu_min, mu_inf)
+        r2 = x2 + a * fmin(mud[k] + law_mu(kind, p0, p1, p2, x2 / gs[k]) - mu_min, mu_inf)
         x[k] = x1 if abs(r1 - um[k]) <= abs(r2 - um[k]) else x2
     f = np.empty(nm)
     capped = np.empty(nm, dtype=np.bool_)
@@ -150,7 +130,7 @@ def _newton(um, mud, gs, a, mu_inf, iterations, law):
         for k in range(nm):
             mu = mud[k] + law_mu(kind, p0, p1, p2, x[k] / gs[k]) - mu_min
             capped[k] = mu >= mu_inf
-            f[k] = x[k] + a * _fmin(mu, mu_inf) - um[k]
+            f[k] = x[k] + a * fmin(mu, mu_inf) - um[k]
             done = done and abs(f[k]) <= 1e-14 * um[k]
         if done:
             break
@@ -204,7 +184,7 @@ def friction_arrest(h, q, b, mud, dt, setup, law):
     bn = b.copy()
     for i in range(n):
         if h[i] > h_dry:
-            qn[i] = _sign(q[i] / h[i]) * w[i] * h[i]
+            qn[i] = sign(q[i] / h[i]) * w[i] * h[i]
         if h[i] > 0.0 and qn[i] == 0.0:  # arrest: a stopped layer joins the bed
             bn[i] = b[i] + h[i]
             hn[i] = 0.0
@@ -235,40 +215,47 @@ def grain_exchange(h, q, b, mud, mu_s, dt, setup, law):
         gi = shape(hi, hydrostatic) * speed_factor
         inert = w / gi if gi > 0.0 else (math.inf if w > 0.0 else 0.0)
         if math.isfinite(inert):
-            mu_b = _fmin(mud[i] + (law_mu(kind, p0, p1, p2, inert) - mu_min), mu_inf)
+            mu_b = fmin(mud[i] + (law_mu(kind, p0, p1, p2, inert) - mu_min), mu_inf)
         else:
-            mu_b = _fmin(mud[i] + exc_inf, mu_inf)
+            mu_b = fmin(mud[i] + exc_inf, mu_inf)
             inert = 0.0
-        hh = _fmax(hi, 0.0)
+        hh = fmax(hi, 0.0)
         mu_i = (hh * mu_b + slope[i]) / (hh + 1.0)
         ub = math.sqrt(phi_g * (hi + 1.0) / n_eff)
         # the kick speed of the grain one diameter above the bed (three_layer.kick_speed)
-        z = _fmin(hh, 1.0)
+        z = fmin(hh, 1.0)
         p1h = hh + 1.0
         kick = (2.0 / 3.0) * inert * (p1h**1.5 - (p1h - z) ** 1.5) / math.sqrt(p1h)
         # deposition and erosion rates (interface.GrainExchange.rates)
         th = math.atan(mu_s[i])
         tau0 = math.sqrt(2.0 * (1.0 - math.cos(th)))
-        under = _fmax(mud[i] - mu_i, 0.0)
+        under = fmax(mud[i] - mu_i, 0.0)
         dep = factor * ub * under / (tau0 * under + kick + 1e-300)
         if mu_i >= math.tan(th):
             v_c = 0.0
         else:
             barrier = math.sqrt(1.0 + mu_i * mu_i) - math.cos(th) - mu_i * math.sin(th)
-            v_c = math.sqrt(2.0 * _fmax(barrier, 0.0))
-        push = _fmax(kick - v_c, 0.0)
+            v_c = math.sqrt(2.0 * fmax(barrier, 0.0))
+        push = fmax(kick - v_c, 0.0)
         if mu_i > mud[i]:
             ramp = _clip(2.0 * hh / h_e - 1.0, 0.0, 1.0)
             ero = factor * ramp * ub * push
         else:
             ero = 0.0
         if bound and mu_i < mu_s[i]:
-            room = g * hh * _fmax(mu_inf - mu_b, 0.0)
-            ero = _fmin(ero, room / w if w > 0.0 else math.inf)
-        ero = _fmin(ero * dt, b[i])
-        dep = _fmin(dep * dt, hi)
+            room = g * hh * fmax(mu_inf - mu_b, 0.0)
+            ero = fmin(ero, room / w if w > 0.0 else math.inf)
+        ero = fmin(ero * dt, b[i])
+        dep = fmin(dep * dt, hi)
         h_new = hi + ero - dep
         if dep > 0.0:
             q[i] = u * h_new
         b[i] = b[i] - ero + dep
         h[i] = h_new
+
+
+# the kernels above inline kernel_math.py: a cache compiled against an older version of it
+# must not be served (core_grain.kernel_cache)
+flush_if_dependencies_changed(
+    module_kernels(globals(), __name__), [_dep.__file__], "dense_sources_kernel"
+)

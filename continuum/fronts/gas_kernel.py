@@ -26,31 +26,11 @@ import math
 import numpy as np
 from numba import njit
 
+import continuum.fronts.kernel_math as _dep
+from continuum.fronts.kernel_math import fmax, fmin, sign
+from core_grain.kernel_cache import flush_if_dependencies_changed, module_kernels
+
 _G_DRY = 1e-14  # GasState.velocity's default
-
-
-@njit(cache=True, error_model="numpy")
-def _fmin(a, b):
-    """np.minimum of two floats (NaN propagates)."""
-    return a if (a <= b or a != a) else b
-
-
-@njit(cache=True, error_model="numpy")
-def _fmax(a, b):
-    """np.maximum of two floats (NaN propagates)."""
-    return a if (a >= b or a != a) else b
-
-
-@njit(cache=True, error_model="numpy")
-def _sign(x):
-    """np.sign of a float."""
-    if x > 0.0:
-        return 1.0
-    if x < 0.0:
-        return -1.0
-    if x == 0.0:
-        return 0.0  # np.sign(-0.0) is +0.0
-    return x  # NaN
 
 
 @njit(cache=True, error_model="numpy")
@@ -72,8 +52,8 @@ def _surface_slope(h, b, tan, dx, out):
 @njit(cache=True, error_model="numpy")
 def _ejected_after(h, slope, mu_inf, vg, dt):
     """GasClosures.ejected_after for one cell."""
-    h0 = _fmax(h, 0.0)
-    a = vg * _fmax(slope - mu_inf, 0.0)
+    h0 = fmax(h, 0.0)
+    a = vg * fmax(slope - mu_inf, 0.0)
     if not a > 0.0:
         return h0
     if h0 > 1.0:
@@ -81,7 +61,7 @@ def _ejected_after(h, slope, mu_inf, vg, dt):
         out = h0 - a * dt if a * dt <= h0 - 1.0 else math.exp(-a * (dt - t1))
     else:
         out = h0 * math.exp(-a * dt)
-    return _fmin(_fmax(out, 0.0), h0)
+    return fmin(fmax(out, 0.0), h0)
 
 
 @njit(cache=True, error_model="numpy")
@@ -122,18 +102,18 @@ def gas_steps(h, q, b, g, qg, dt, setup):
         fg = np.zeros(n + 1)
         fq = np.zeros(n + 1)
         for k in range(1, n):
-            vp, vm = _fmax(v[k - 1], 0.0), _fmin(v[k], 0.0)
+            vp, vm = fmax(v[k - 1], 0.0), fmin(v[k], 0.0)
             fg[k] = g[k - 1] * vp + g[k] * vm
             fq[k] = qg[k - 1] * vp + qg[k] * vm
         if right_out:
-            vp = _fmax(v[n - 1], 0.0)
+            vp = fmax(v[n - 1], 0.0)
             fg[n], fq[n] = g[n - 1] * vp, qg[n - 1] * vp
         if left_out:
-            vm = _fmin(v[0], 0.0)
+            vm = fmin(v[0], 0.0)
             fg[0], fq[0] = g[0] * vm, qg[0] * vm
         r = dt / dx
         for i in range(n):
-            g[i] = _fmax(g[i] - r * (fg[i + 1] - fg[i]), 0.0)
+            g[i] = fmax(g[i] - r * (fg[i + 1] - fg[i]), 0.0)
             qg[i] = qg[i] - r * (fq[i + 1] - fq[i]) if g[i] > 0.0 else 0.0
         gas_out = dt * (fg[n] - fg[0])
     # 6. gravity and friction of the gas, on the surface after the ejection
@@ -144,8 +124,8 @@ def gas_steps(h, q, b, g, qg, dt, setup):
         stop = dt * gn * mu_g
         for i in range(n):
             vs = v[i] + push * slope[i]
-            w = _fmax(abs(vs) - stop, 0.0)
-            qg[i] = g[i] * _sign(vs) * w if g[i] > 0.0 else 0.0
+            w = fmax(abs(vs) - stop, 0.0)
+            qg[i] = g[i] * sign(vs) * w if g[i] > 0.0 else 0.0
     # 7. landing
     landed = np.zeros(n)
     if np.any(g > 0.0):
@@ -153,12 +133,17 @@ def gas_steps(h, q, b, g, qg, dt, setup):
         floor = i_inf * math.sqrt(gn)
         rate = -p_c * dt
         for i in range(n):
-            th = tau_h * _fmax(abs(v[i]), floor) / gn
+            th = tau_h * fmax(abs(v[i]), floor) / gn
             d = -g[i] * math.expm1(rate / th)
-            d = _fmin(_fmax(d, 0.0), g[i])
+            d = fmin(fmax(d, 0.0), g[i])
             landed[i] = d
             h[i] = h[i] + d
             q[i] = q[i] + d * v[i]
             g[i] = g[i] - d
             qg[i] = g[i] * v[i] if g[i] > 0.0 else 0.0
     return ejected, landed, gas_out
+
+
+# the kernels above inline kernel_math.py: a cache compiled against an older version of it
+# must not be served (core_grain.kernel_cache)
+flush_if_dependencies_changed(module_kernels(globals(), __name__), [_dep.__file__], "gas_kernel")

@@ -24,27 +24,19 @@ import math
 import numpy as np
 from numba import njit
 
+import continuum.fronts.kernel_math as _dep
+from continuum.fronts.kernel_math import fmax, fmin
+from core_grain.kernel_cache import flush_if_dependencies_changed, module_kernels
+
 #: Boundary codes of :func:`rhs_kernel` (scheme.Boundaries.left / .right).
 LEFT_CODES = {"wall": 0, "inflow": 1, "outflow": 2}
 RIGHT_CODES = {"wall": 0, "outflow": 1}
 
 
 @njit(cache=True, error_model="numpy")
-def _fmin(a, b):
-    """np.minimum of two floats (NaN propagates)."""
-    return a if (a <= b or a != a) else b
-
-
-@njit(cache=True, error_model="numpy")
-def _fmax(a, b):
-    """np.maximum of two floats (NaN propagates)."""
-    return a if (a >= b or a != a) else b
-
-
-@njit(cache=True, error_model="numpy")
 def _minmod(a, b):
     if a * b > 0.0:
-        m = _fmin(abs(a), abs(b))
+        m = fmin(abs(a), abs(b))
         return m if a > 0.0 else -m
     return 0.0
 
@@ -116,9 +108,9 @@ def rhs_kernel(h, q, b, g, tan, dx, order, h_dry, left, h_in, u_in, right, dh, d
     for k in range(n + 1):
         hl, ul, bl = h_p[k], u_p[k], b_p[k]
         hr, ur, br = h_m[k + 1], u_m[k + 1], b_m[k + 1]
-        bstar = _fmax(bl, br)
-        hls = _fmax(0.0, hl + bl - bstar)
-        hrs = _fmax(0.0, hr + br - bstar)
+        bstar = fmax(bl, br)
+        hls = fmax(0.0, hl + bl - bstar)
+        hrs = fmax(0.0, hr + br - bstar)
         f_h, f_q = _hll(hls, ul, hrs, ur, g)
         fh[k] = f_h
         fq_left[k] = f_q + half_g * (hl * hl - hls * hls)
@@ -140,15 +132,15 @@ def _hll(hl, ul, hr, ur, g):
     elif dry_r:
         sl = ul - cl
     else:
-        sl = _fmin(ul - cl, ur - cr)
+        sl = fmin(ul - cl, ur - cr)
     if dry_r:
         sr = ul + 2.0 * cl
     elif dry_l:
         sr = ur + cr
     else:
-        sr = _fmax(ul + cl, ur + cr)
-    slm = _fmin(sl, 0.0)
-    srp = _fmax(sr, 0.0)
+        sr = fmax(ul + cl, ur + cr)
+    slm = fmin(sl, 0.0)
+    srp = fmax(sr, 0.0)
     qlv, qrv = hl * ul, hr * ur
     half_g = 0.5 * g
     fl_q = qlv * ul + half_g * hl * hl
@@ -160,3 +152,10 @@ def _hll(hl, ul, hr, ur, g):
     fh = (srp * qlv - slm * qrv + prod * (hr - hl)) / den
     fq = (srp * fl_q - slm * fr_q + prod * (qrv - qlv)) / den
     return fh, fq
+
+
+# the kernels above inline kernel_math.py: a cache compiled against an older version of it
+# must not be served (core_grain.kernel_cache)
+flush_if_dependencies_changed(
+    module_kernels(globals(), __name__), [_dep.__file__], "hyperbolic_kernel"
+)
