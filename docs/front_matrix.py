@@ -20,6 +20,9 @@ dx = 0.5 d on the base row. The gentle piles keep L = 400 d, 800 cells, t = 300.
 
 Run: python docs/front_matrix.py --cycles [--workers 2]
      python docs/front_matrix.py --cycles --table
+
+``--deposition grain`` runs a matrix with the single grain's own trapping time as the
+deposition closure (section 12) into ``*_grain.csv`` beside the default's file.
 """
 
 from __future__ import annotations
@@ -102,11 +105,13 @@ def key(r: dict[str, object]) -> tuple[str, ...]:
     return tuple(str(float(r[k])) if k != "trigger" else str(r[k]) for k in rows()[0])
 
 
-def run_one(r: dict[str, object], keys: tuple[str, ...] = KEYS) -> dict[str, object]:
-    extra = []
+def run_one(
+    r: dict[str, object], keys: tuple[str, ...] = KEYS, deposition: str = "bound"
+) -> dict[str, object]:
+    extra = ["--deposition", deposition]
     if "length" in r:
         snaps = int(float(r["t_end"])) + 1  # one a sqrt(d/g): the surges are resolved
-        extra = ["--length", str(r["length"]), "--t-end", str(r["t_end"])]
+        extra += ["--length", str(r["length"]), "--t-end", str(r["t_end"])]
     else:
         snaps = 81
     cmd = [
@@ -198,15 +203,20 @@ def _markdown(path: Path, columns: tuple[tuple[str, str | None, str], ...], lead
     return "\n".join(lines)
 
 
-def table() -> str:
+def _with(path: Path, deposition: str) -> Path:
+    """The CSV of the matrix with this deposition closure (the default's name for bound)."""
+    return path if deposition == "bound" else path.with_name(f"{path.stem}_{deposition}.csv")
+
+
+def table(deposition: str = "bound") -> str:
     """Markdown table of the CSV: one row per run, with the distance of the front's window
     mean from atan(mu_inf)."""
-    return _markdown(OUT, _TABLE, "front_slope_mean_deg")
+    return _markdown(_with(OUT, deposition), _TABLE, "front_slope_mean_deg")
 
 
-def cycle_table() -> str:
+def cycle_table(deposition: str = "bound") -> str:
     """Markdown table of the cycle matrix: whole-cycle and window means against atan(mu_inf)."""
-    return _markdown(OUT_CYCLES, _CYCLE_TABLE, "front_cycle_mean_deg")
+    return _markdown(_with(OUT_CYCLES, deposition), _CYCLE_TABLE, "front_cycle_mean_deg")
 
 
 def main() -> int:
@@ -214,11 +224,15 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--table", action="store_true", help="print the Markdown table and stop")
     ap.add_argument("--cycles", action="store_true", help="the cycle matrix (section 11)")
+    ap.add_argument(
+        "--deposition", choices=("bound", "grain"), default="bound", help="deposition closure"
+    )
     args = ap.parse_args()
     if args.table:
-        print(cycle_table() if args.cycles else table())
+        print(cycle_table(args.deposition) if args.cycles else table(args.deposition))
         return 0
     out_path, all_rows = (OUT_CYCLES, cycle_rows()) if args.cycles else (OUT, rows())
+    out_path = _with(out_path, args.deposition)
     keys = KEYS + CYCLE_KEYS if args.cycles else KEYS
     out_path.parent.mkdir(parents=True, exist_ok=True)
     done = set()
@@ -233,7 +247,7 @@ def main() -> int:
         w = csv.DictWriter(fh, fieldnames=fields)
         if new:
             w.writeheader()
-        for res in ex.map(lambda r: run_one(r, keys), todo):
+        for res in ex.map(lambda r: run_one(r, keys, args.deposition), todo):
             w.writerow(res)
             fh.flush()
             print(res, flush=True)
