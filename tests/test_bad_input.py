@@ -393,6 +393,14 @@ def _ranges() -> list[tuple[tuple[str, ...], tuple[str, ...]]]:
     add((*ST, "--dt-max", "-1"), "dt_max")
     add(("sweep",), "FILE.toml")
     add(("sweep", "--list", "--status"), "--status")
+    # --thickness-model says how a thickness law acts: without one, or with --nonlocal, refused
+    fp = ("--theta-1", "20.9", "--theta-2", "32.76", "--thickness-l", "8.25e-4")
+    add(("incline", "--alpha", "25", "--h", "0.003", "--thickness-model", "threshold"),
+        "--thickness-model")  # fmt: skip
+    add(("incline", "--alpha", "25", "--h", "0.003", "--nonlocal", "base", *fp,
+         "--thickness-model", "arrest"), "--thickness-model")  # fmt: skip
+    add(("hstop", "--nonlocal", "base", *fp, "--thickness-model", "arrest"), "--thickness-model")
+    add((*IT, "--thickness-model", "threshold"), "--thickness-model")
     return r
 
 

@@ -39,6 +39,7 @@ from granflow.cli.options import (
     material_from_args,
     nonlocal_from_args,
     thickness_from_args,
+    thickness_model_from_args,
 )
 from granflow.cli.output import DIMENSIONLESS, echo, emit_json
 
@@ -343,6 +344,7 @@ def run_incline(args: argparse.Namespace) -> int:
     threshold = nonlocal_from_args(args, material.d)
     local = threshold is not None or fluidity is not None
     thickness = None if local else thickness_from_args(args)
+    thickness_model_from_args(args, thickness)
     kw = {
         "thickness": thickness,
         "threshold": threshold,
@@ -490,7 +492,7 @@ def hstop_flow_rule(
         pressure=args.pressure,
         threshold=threshold,
         fluidity=fluidity,
-        thickness_model=args.thickness_model,
+        thickness_model=args.thickness_model or "arrest",  # resolved by run_hstop
     )
 
 
@@ -557,7 +559,7 @@ def hstop_json(
         },
         "n_eff": echo(args.n_eff),
         "nonlocal": getattr(args, "nonlocal_mode", "none"),
-        "thickness_model": args.thickness_model,
+        "thickness_model": getattr(args, "thickness_model_echo", None),
         "units": copy.deepcopy(HSTOP_UNITS),
     }
     fl = getattr(args, "fluidity_model", None)
@@ -619,6 +621,7 @@ def run_hstop(args: argparse.Namespace) -> int:
         curves = ThresholdCurves(
             alphas, threshold.h_start(alphas), threshold.h_stop(alphas), material.d
         )
+    thickness_model_from_args(args, thickness)
     rule_alphas = rule_slopes(args.rule_alphas, alphas, curves.h_stop, law.mu_max)
     rule = hstop_flow_rule(rule_alphas, ratios, law, thickness, material, args, threshold, fluidity)
     if args.csv:

@@ -193,12 +193,31 @@ def add_thickness_options(parser: argparse.ArgumentParser, *, model: bool = Fals
         g.add_argument(
             "--thickness-model",
             choices=("arrest", "threshold"),
-            default="arrest",
+            default=None,
             help="arrest (default): mu_d(h), mu_s(h) decide where the layer stops and "
             "starts, and it flows on the bulk law (Fr finite down to h_stop, the "
             "Forterre-Pouliquen flow rule); threshold: the law's threshold is mu_d(h) "
             "in the whole layer (Fr -> 0 at h_stop)",
         )
+
+
+def thickness_model_from_args(args: argparse.Namespace, thickness: object) -> str:
+    """``--thickness-model``, checked and resolved into ``args`` (default "arrest").
+
+    It says how a thickness law acts, so it needs one (and no ``--nonlocal``, whose
+    profile replaces the law): UsageError otherwise. ``args.thickness_model_echo`` is the
+    model for the JSON, None where no thickness law acts.
+    """
+    given = getattr(args, "thickness_model", None)
+    if given is not None and thickness is None:
+        msg = (
+            "--thickness-model needs a thickness law (--theta-1/--theta-2/--thickness-l or "
+            "--thickness-data) and no --nonlocal"
+        )
+        raise UsageError(msg)
+    args.thickness_model = given or "arrest"
+    args.thickness_model_echo = None if thickness is None else args.thickness_model
+    return args.thickness_model
 
 
 def _kappa_arg(text: str) -> float | str:

@@ -50,6 +50,7 @@ from granflow.cli.options import (
     material_from_args,
     nonlocal_from_args,
     thickness_from_args,
+    thickness_model_from_args,
 )
 from granflow.cli.output import DIMENSIONLESS, echo, emit_json
 from granflow.progress import TimeProgress
@@ -288,6 +289,7 @@ def run_incline_transient(args: argparse.Namespace) -> int:
     law = law_from_args(args)
     threshold = nonlocal_from_args(args, material.d)
     thickness = None if threshold is not None else thickness_from_args(args)
+    thickness_model_from_args(args, thickness)
     opts = _options(args)
     if (args.ramp_to is None) != (args.ramp_time is None):
         msg = "--ramp-to and --ramp-time go together"
