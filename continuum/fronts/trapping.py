@@ -95,6 +95,19 @@ def load_trap_time(e: float, f: float, mu_d: float, dmu: float, i_d: float) -> T
     return _load(float(e), float(f), float(mu_d), float(dmu), float(i_d))
 
 
+def stored_trap_time(e: float, f: float) -> TrapTime:
+    """The stored table of a tabulated grain (e, f), with that grain's eq. (6) law
+    (:data:`continuum.fronts.model.ILLUSTRATIVE`); ValueError for any other grain."""
+    from continuum.fronts.model import ILLUSTRATIVE
+
+    key = (float(e), float(f))
+    if key not in ILLUSTRATIVE:
+        msg = f"deposition='grain' needs a tabulated grain (e, f) in {sorted(ILLUSTRATIVE)}"
+        raise ValueError(msg)
+    p = ILLUSTRATIVE[key]
+    return load_trap_time(*key, p["mu_d"], p["dmu"], p["i_d"])
+
+
 @lru_cache(maxsize=8)
 def _load(e: float, f: float, mu_d: float, dmu: float, i_d: float) -> TrapTime:
     path = table_path(e, f)

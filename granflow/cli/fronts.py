@@ -413,15 +413,13 @@ def trap_time_from_args(args: argparse.Namespace, e: float, f: float) -> Any:
     """``--deposition grain``: the single grain's stored trapping table, else None."""
     if args.deposition != "grain":
         return None
-    from continuum.fronts.model import ILLUSTRATIVE
-    from continuum.fronts.trapping import load_trap_time
+    from continuum.fronts.trapping import stored_trap_time
 
-    key = (float(e), float(f))
-    if key not in ILLUSTRATIVE:
-        msg = f"--deposition grain has stored tables for (e, f) = (0, 0) and (0.5, 0.25), not {key}"
-        raise UsageError(msg)
-    p = ILLUSTRATIVE[key]
-    return load_trap_time(*key, p["mu_d"], p["dmu"], p["i_d"])
+    try:
+        return stored_trap_time(e, f)
+    except ValueError:
+        msg = f"--deposition grain has stored tables for (e, f) = (0, 0), (0.5, 0.25), not {e, f}"
+        raise UsageError(msg) from None
 
 
 def write_csv(result: ScenarioResult, path: str | Path) -> Path:

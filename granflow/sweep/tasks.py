@@ -743,15 +743,10 @@ def _front_three_layer(params: Mapping[str, Any], alpha_deg: float):
         return gas, None
     trap = None
     if params["deposition"] == "grain":
-        from continuum.fronts.model import ILLUSTRATIVE
-        from continuum.fronts.trapping import load_trap_time
+        from continuum.fronts.trapping import stored_trap_time
 
-        key = (float(params["e"]), float(params["f"]))
-        if not grain or key not in ILLUSTRATIVE:
-            msg = f"deposition='grain' needs a tabulated grain (e, f) in {sorted(ILLUSTRATIVE)}"
-            raise ValueError(msg)
-        p = ILLUSTRATIVE[key]
-        trap = load_trap_time(*key, p["mu_d"], p["dmu"], p["i_d"])
+        e, f = (params["e"], params["f"]) if grain else (math.nan, math.nan)
+        trap = stored_trap_time(e, f)
     exchange = GrainExchange(
         erosion_thickness=float(params["erosion_thickness"]),
         factor=float(params["exchange_factor"]),
